@@ -19,11 +19,15 @@ case "$cmd" in
     cargo fmt --all -- --check
     echo "== cargo clippy"
     cargo clippy --workspace --all-targets --quiet -- -D warnings
-    echo "== the real-time core must not depend on tokio or opencv"
-    if cargo tree -p dgui-rt -e normal --prefix none | grep -E '^(tokio|opencv)( |$)'; then
-      echo "error: dgui-rt depends on tokio/opencv" >&2
-      exit 1
-    fi
+    echo "== the real-time core and the wire formats must not depend on tokio or opencv"
+    for core in dgui-rt dgui-wire; do
+      if cargo tree -p "$core" -e normal --prefix none | grep -E '^(tokio|opencv)( |$)'; then
+        echo "error: $core depends on tokio/opencv" >&2
+        exit 1
+      fi
+    done
+    echo "== layers: every import goes down the stack, no cycles between folders"
+    python3 tools/check-layers.py src
     echo "== tests"
     cargo test --workspace --no-fail-fast
     ;;

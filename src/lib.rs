@@ -1,14 +1,35 @@
-//! dgui — the appliance around the real-time core: CLI, configuration, vision, gaze
-//! sources, the FCI robot link, the supervisor, and the simulators.
+//! dgui — the appliance around the real-time core. Folders are layers; each imports only
+//! from the layers before it (checked by `tools/layers.py` in `./run.sh test`):
+//!
+//! 1. `dgui_rt` (the deterministic core) and `dgui_wire` (wire formats), separate crates;
+//! 2. [`interface`]: layouts, buttons, camera models, user profiles;
+//! 3. drivers, each owning its config section: [`robot`], [`gaze`], [`vision`],
+//!    [`render`], [`confirm`], [`feedback`];
+//! 4. [`config`]: the whole `dgui.toml`, validated before anything moves;
+//! 5. [`contract`]: the seams between the executive and the service;
+//! 6. [`exec`] (the executive's engine and its hooks), then [`appliance`] (the service);
+//! 7. [`sim`], [`bench`], [`print`];
+//! 8. [`cli`]: argument parsing and the one production wiring.
 
-pub mod appliance;
-pub mod bench;
+pub mod interface;
+
 pub mod confirm;
-pub mod exec;
 pub mod feedback;
 pub mod gaze;
-pub mod interface;
-pub mod print;
+pub mod render;
 pub mod robot;
-pub mod sim;
 pub mod vision;
+
+pub mod config;
+
+pub mod contract;
+
+pub mod exec;
+
+pub mod appliance;
+
+pub mod bench;
+pub mod print;
+pub mod sim;
+
+pub mod cli;

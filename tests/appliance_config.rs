@@ -9,7 +9,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use common::*;
-use dgui::appliance::config::{self, Config, Diagnostic, FileChecks, Problem};
+use dgui::config::{self, Config, Diagnostic, FileChecks, Problem};
 
 fn ok_files() -> FileChecks {
     FileChecks {

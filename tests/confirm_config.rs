@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use dgui::appliance::config::{self, Diagnostic, FileChecks, Problem, Severity, SwitchKind};
+use dgui::config::{self, Diagnostic, FileChecks, Problem, Severity, SwitchKind};
 use dgui::confirm::gpio::{Bias, Edge};
 use dgui_rt::intent::Action;
 

@@ -229,7 +229,7 @@ fn wait_until(f: impl Fn() -> bool) {
 
 #[test]
 fn disabled_confirm_builds_nothing_and_a_missing_device_is_not_fatal() {
-    let mut cfg = dgui::appliance::config::ConfirmConfig::default();
+    let mut cfg = dgui::config::ConfirmConfig::default();
     assert!(Confirm::from_config(&cfg).unwrap().is_none());
     cfg.enabled = true;
     assert!(Confirm::from_config(&cfg).is_err(), "no device named");

@@ -56,7 +56,7 @@ impl Rig {
                 ..ConnectOptions::default()
             };
             let collision = dgui::exec::fci_link::collision_from_config(
-                &dgui::appliance::config::CollisionConfig::default(),
+                &dgui::config::CollisionConfig::default(),
             );
             let mut link = FciLink::open(ip, &opts, collision).expect("connect to sim");
             let mut io = RtIo {

@@ -7,7 +7,7 @@ mod common;
 use std::process::Command;
 
 use common::*;
-use dgui::appliance::config::{self, Diagnostic, FeedbackCue, FileChecks, Problem, Severity};
+use dgui::config::{self, Diagnostic, FeedbackCue, FileChecks, Problem, Severity};
 
 fn ok_files() -> FileChecks {
     FileChecks {

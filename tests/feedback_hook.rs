@@ -7,10 +7,10 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use dgui::appliance::config::{Config, FeedbackCue};
-use dgui::appliance::service_hook::{HookContext, ServiceHook};
-use dgui::appliance::vision_health::VisionHealth;
-use dgui::feedback::hook::{FeedbackHook, CUE_QUEUE};
+use dgui::config::{Config, FeedbackCue};
+use dgui::contract::service_hook::{HookContext, ServiceHook};
+use dgui::contract::vision_health::VisionHealth;
+use dgui::exec::feedback_hook::{FeedbackHook, CUE_QUEUE};
 use dgui::feedback::player::{Outcome, Sound};
 use dgui::feedback::{ActivationKind, Cue};
 use dgui_rt::health::Health;

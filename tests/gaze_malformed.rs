@@ -4,8 +4,8 @@
 use std::net::{IpAddr, SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
-use dgui::gaze::datagram::Reject;
 use dgui::gaze::{GazeEvent, GazeSource, Next, TobiiConfig, TobiiGlasses, VideoTransport};
+use dgui_wire::tobii::Reject;
 use rand::{Rng, SeedableRng};
 
 const GLASSES: [u8; 4] = [127, 0, 0, 63];

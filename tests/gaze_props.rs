@@ -1,10 +1,10 @@
 //! Properties of the sans-IO gaze logic: no input makes the parsers panic, and what the
 //! simulator writes the client reads back.
 
-use dgui::gaze::datagram::{parse, Datagram, DatagramCounters};
-use dgui::gaze::mpegts::{write_pts, TsDemuxer};
 use dgui::gaze::sync::PtsSync;
 use dgui::sim::glasses::wire;
+use dgui_wire::mpegts::{write_pts, TsDemuxer};
+use dgui_wire::tobii::{parse, Datagram, DatagramCounters};
 use proptest::prelude::*;
 
 fn fragment() -> impl Strategy<Value = String> {

@@ -28,9 +28,14 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn run(args: &[&str]) -> anyhow::Result<std::process::ExitCode> {
-    let mut v = vec!["dgui print-layout".to_string()];
-    v.extend(args.iter().map(|s| s.to_string()));
-    dgui::print::cli::main(&v)
+    use clap::Parser;
+    let mut v = vec!["dgui", "print-layout"];
+    v.extend(args.iter().copied());
+    let cli = dgui::cli::Cli::try_parse_from(v)?;
+    let dgui::cli::Command::PrintLayout(a) = cli.command else {
+        unreachable!("parsed as print-layout")
+    };
+    dgui::cli::print_layout::main(a)
 }
 
 /// Pages written for `out` (one file, or stem-1.ext, stem-2.ext, …).

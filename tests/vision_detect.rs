@@ -4,10 +4,10 @@
 use std::path::Path;
 
 use dgui::interface::{CameraModel, VisionConfig};
-use dgui::vision::art::{InterfaceArt, Placed};
+use dgui::render::art::{InterfaceArt, Placed};
+use dgui::render::scene::{Background, RenderOpts, Renderer};
+use dgui::render::synth::Stage;
 use dgui::vision::detect::{Detections, Detector, DetectorOptions};
-use dgui::vision::render::{Background, RenderOpts, Renderer};
-use dgui::vision::synth::Stage;
 use nalgebra::Point3;
 
 fn config() -> VisionConfig {
@@ -242,10 +242,10 @@ fn pinhole_fast_warp_and_exact_remap_render_the_same_frame() {
         dist: [1e-12, 0.0, 0.0, 0.0, 0.0],
         ..pinhole.clone()
     };
-    let a = dgui::vision::render::render(&scene, &pinhole, &stage.camera, &RenderOpts::default())
+    let a = dgui::render::scene::render(&scene, &pinhole, &stage.camera, &RenderOpts::default())
         .unwrap();
-    let b = dgui::vision::render::render(&scene, &exact, &stage.camera, &RenderOpts::default())
-        .unwrap();
+    let b =
+        dgui::render::scene::render(&scene, &exact, &stage.camera, &RenderOpts::default()).unwrap();
     let mut d = Mat::default();
     absdiff(&a, &b, &mut d).unwrap();
     let m = mean(&d, &opencv::core::no_array()).unwrap();

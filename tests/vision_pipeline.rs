@@ -4,11 +4,11 @@
 use std::path::Path;
 
 use dgui::interface::VisionConfig;
-use dgui::vision::art::Placed;
+use dgui::render::art::Placed;
+use dgui::render::synth::Stage;
 use dgui::vision::detect::{Detections, MarkerObs};
 use dgui::vision::pipeline::Pipeline;
 use dgui::vision::project::centre_pixel;
-use dgui::vision::synth::Stage;
 use dgui_rt::intent::{Action, JoyAxis, JoyButton};
 use dgui_rt::time::{Duration, Instant};
 
@@ -318,15 +318,15 @@ fn vision_types_can_move_to_a_worker_thread() {
     send::<dgui::vision::Detector>();
     send::<dgui::vision::Vision>();
     send::<dgui::vision::Pipeline>();
-    send::<dgui::vision::render::Renderer>();
-    send::<dgui::vision::art::InterfaceArt>();
-    send::<dgui::vision::render::Scene>();
+    send::<dgui::render::scene::Renderer>();
+    send::<dgui::render::art::InterfaceArt>();
+    send::<dgui::render::scene::Scene>();
 }
 
 #[test]
 fn a_synthetic_user_can_aim_with_the_ground_truth_helpers() {
-    use dgui::vision::art::InterfaceArt;
-    use dgui::vision::synth::facing_user;
+    use dgui::render::art::InterfaceArt;
+    use dgui::render::synth::facing_user;
     let cfg = config();
     let art = InterfaceArt::new(&cfg.interface).unwrap();
     // The plate centre 0.42 m in front of the robot base, print facing the user.

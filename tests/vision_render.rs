@@ -4,10 +4,10 @@
 use std::path::Path;
 
 use dgui::interface::VisionConfig;
-use dgui::vision::art::{InterfaceArt, Placed};
+use dgui::render::art::{InterfaceArt, Placed};
+use dgui::render::scene::{Background, RenderOpts, Renderer};
+use dgui::render::synth::Stage;
 use dgui::vision::detect::{Detector, DetectorOptions};
-use dgui::vision::render::{Background, RenderOpts, Renderer};
-use dgui::vision::synth::Stage;
 use opencv::core::{absdiff, count_non_zero, Mat};
 use opencv::imgproc;
 

@@ -4,13 +4,13 @@
 use std::path::Path;
 
 use dgui::interface::{CameraModel, VisionConfig};
-use dgui::vision::art::{InterfaceArt, Placed};
+use dgui::render::art::{InterfaceArt, Placed};
+use dgui::render::scene::{Background, RenderOpts, Renderer};
+use dgui::render::synth::Stage;
 use dgui::vision::detect::{Detections, DetectorOptions, MarkerObs};
 use dgui::vision::fusion::{fuse_button, WEIGHT_EXPONENT};
 use dgui::vision::hit::{centroid, distance_to_edge, point_in_polygon};
 use dgui::vision::pipeline::Vision;
-use dgui::vision::render::{Background, RenderOpts, Renderer};
-use dgui::vision::synth::Stage;
 use dgui_rt::time::Instant;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use opencv::core::{Mat, Point2d, Point3d, Vector};

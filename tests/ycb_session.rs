@@ -19,7 +19,7 @@ fn a_seeded_two_block_session_completes_with_a_positive_score() {
         progress: true,
         ..SessionOptions::default()
     };
-    let r = run_session(&o).expect("session runs");
+    let r = run_session(&o, dgui::cli::wiring::production).expect("session runs");
     println!("{}", serde_json::to_string(&r).unwrap());
     assert!(r.completed, "every block attempted: {r:?}");
     assert!(!r.timed_out);

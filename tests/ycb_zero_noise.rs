@@ -19,7 +19,7 @@ fn a_zero_noise_user_reaches_the_maximum_score_for_one_block() {
         progress: true,
         ..SessionOptions::default()
     };
-    let r = run_session(&o).expect("session runs");
+    let r = run_session(&o, dgui::cli::wiring::production).expect("session runs");
     println!("{}", serde_json::to_string(&r).unwrap());
     assert!(r.completed, "{r:?}");
     assert_eq!(r.score, 2, "{r:?}");

@@ -2,9 +2,7 @@
 //! point is finite and on the scene image.
 #![no_main]
 
-#[path = "../../src/gaze/datagram.rs"]
-#[allow(dead_code)]
-mod datagram;
+use dgui_wire::tobii as datagram;
 
 use libfuzzer_sys::fuzz_target;
 

@@ -2,9 +2,7 @@
 //! first byte picks the datagram size), no panic, bounded output.
 #![no_main]
 
-#[path = "../../src/gaze/mpegts.rs"]
-#[allow(dead_code)]
-mod mpegts;
+use dgui_wire::mpegts;
 
 use libfuzzer_sys::fuzz_target;
 

@@ -16,11 +16,11 @@ use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
 use tokio::net::{UnixListener, UnixStream};
 use tokio::sync::{watch, Semaphore};
 
-use super::config::ControlConfig;
-use super::control_protocol::{self as proto, Request};
-use super::engine::{CommandSink, DebugControl};
 use super::snapshot::{Snapshot, StatusReply};
-use super::vision_health::VisionHealth;
+use crate::config::ControlConfig;
+use crate::contract::engine::{CommandSink, DebugControl};
+use crate::contract::vision_health::VisionHealth;
+use dgui_wire::control::{self as proto, Request};
 
 /// How long a command reply waits for the executive's mode to change.
 const MODE_WAIT: Duration = Duration::from_millis(300);
@@ -34,7 +34,7 @@ pub struct ControlState {
     pub health: Arc<Health>,
     pub vision: Arc<VisionHealth>,
     pub commands: Arc<dyn CommandSink>,
-    pub host: Arc<super::host_requests::HostRequests>,
+    pub host: Arc<crate::contract::host_requests::HostRequests>,
     pub debug: Option<Arc<dyn DebugControl>>,
 }
 
@@ -87,7 +87,7 @@ impl ControlServer {
         listener.set_nonblocking(true)?;
         std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o660))?;
         if let Some(group) = &cfg.group {
-            let gid = super::unix_group::gid_of(group).ok_or_else(|| {
+            let gid = crate::config::unix_group::gid_of(group).ok_or_else(|| {
                 io::Error::new(
                     io::ErrorKind::NotFound,
                     format!("group '{group}' does not exist"),

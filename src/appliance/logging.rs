@@ -10,7 +10,7 @@ use tracing_subscriber::fmt::{FmtContext, FormatEvent, FormatFields};
 use tracing_subscriber::registry::LookupSpan;
 use tracing_subscriber::EnvFilter;
 
-use super::config::LogLevel;
+use crate::config::LogLevel;
 
 /// `JOURNAL_STREAM=<dev>:<inode>` of the stream systemd connected; parsed, pure.
 pub fn parse_journal_stream(v: &str) -> Option<(u64, u64)> {
@@ -34,6 +34,24 @@ pub fn stderr_is_journal() -> bool {
         return false;
     }
     st.st_dev as u64 == dev && st.st_ino as u64 == ino
+}
+
+/// Colour codes only for a person at a terminal: a log file or a pipe gets plain text.
+pub fn stderr_is_terminal() -> bool {
+    use std::io::IsTerminal;
+    std::io::stderr().is_terminal()
+}
+
+/// Logging for the command-line tools (everything but the service): stderr, `RUST_LOG`
+/// over `default_level`, colour only on a terminal.
+pub fn init_tool(default_level: &str) {
+    let filter =
+        EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default_level));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(stderr_is_terminal())
+        .try_init();
 }
 
 pub fn syslog_priority(l: &Level) -> u8 {
@@ -82,7 +100,7 @@ pub fn init(level: LogLevel) -> bool {
             .event_format(JournalLine(inner))
             .try_init()
     } else {
-        builder.try_init()
+        builder.with_ansi(stderr_is_terminal()).try_init()
     };
     // Already installed (tests calling twice): keep the first one.
     let _ = result;

@@ -17,14 +17,14 @@ use std::time::{Duration, Instant};
 use dgui_rt::health::Health;
 use tokio::sync::watch;
 
-use super::config::Loaded;
 use super::control::{ControlServer, ControlState};
-use super::engine::{CommandSink, RtEngine, RtHandle, COMMAND_QUEUE_DEPTH};
 use super::notify::{self, Notifier};
-use super::service_hook::{HookContext, Hooks};
 use super::supervisor::{Supervisor, SupervisorExit};
-use super::vision_health::VisionHealth;
 use super::watchdog_gate::GateSettings;
+use crate::config::Loaded;
+use crate::contract::engine::{CommandSink, RtEngine, RtHandle, COMMAND_QUEUE_DEPTH};
+use crate::contract::service_hook::{HookContext, Hooks};
+use crate::contract::vision_health::VisionHealth;
 
 /// Exit status for a configuration the service refuses (sysexits EX_CONFIG); the unit's
 /// `RestartPreventExitStatus=` keeps systemd from restarting into the same mistake.
@@ -143,7 +143,7 @@ pub fn run(
     let t_stop = std::cell::Cell::new(None::<Instant>);
     let end = runtime.block_on(async {
         let (sd_tx, sd_rx) = watch::channel(false);
-        let host = Arc::new(super::host_requests::HostRequests::default());
+        let host = Arc::new(crate::contract::host_requests::HostRequests::default());
         let state = ControlState {
             health: health.clone(),
             vision: vision.clone(),

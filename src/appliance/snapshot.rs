@@ -7,8 +7,8 @@ use dgui_rt::health::Health;
 use dgui_rt::mode::Mode;
 use serde::Serialize;
 
-use super::vision_health::VisionHealth;
 use super::watchdog_gate::Verdict;
+use crate::contract::vision_health::VisionHealth;
 
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct Snapshot {

@@ -10,8 +10,8 @@ use tokio::sync::watch;
 
 use super::notify::Notifier;
 use super::snapshot::{status_line, Snapshot};
-use super::vision_health::VisionHealth;
 use super::watchdog_gate::{GateSettings, Observation, Verdict, WatchdogGate};
+use crate::contract::vision_health::VisionHealth;
 
 pub struct Supervisor {
     pub notifier: Option<Arc<Notifier>>,

@@ -16,9 +16,9 @@ use dgui_rt::intent::Action;
 use dgui_rt::mode::{EStopReason, Mode};
 use tokio::task;
 
-use super::config::Config;
-use super::engine::{CommandRx, DebugControl, RtEngine, RtHandle};
-use super::service_hook::{HookContext, ServiceHook};
+use crate::config::Config;
+use crate::contract::engine::{CommandRx, DebugControl, RtEngine, RtHandle};
+use crate::contract::service_hook::{HookContext, ServiceHook};
 
 #[derive(Debug, Default)]
 pub struct TestFlags {

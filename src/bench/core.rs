@@ -4,14 +4,13 @@
 use std::process::ExitCode;
 use std::time::Instant as StdInstant;
 
-use clap::Parser;
 use dgui_rt::executive::{ExecConfig, Executive, RobotInput};
 use dgui_rt::intent::{Action, Intent};
 use dgui_rt::time::Instant;
 
-#[derive(Parser)]
+#[derive(clap::Args, Debug)]
 #[command(about = "Executive step compute time (JSON lines)")]
-struct Args {
+pub struct Args {
     /// Robot ticks to run (each fifth one is a control step).
     #[arg(long, default_value_t = 500_000)]
     ticks: u64,
@@ -24,8 +23,7 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
-    let a = Args::parse_from(args);
+pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     let mut e = Executive::new(ExecConfig::paper());
     let mut q = START;
     let mut control = Vec::with_capacity(a.ticks as usize / 5 + 1);

@@ -2,22 +2,38 @@
 
 use std::process::ExitCode;
 
-pub mod core;
-pub mod rt_loop;
+use clap::Subcommand;
 
-pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
-    let Some(name) = args.get(1) else {
-        anyhow::bail!("usage: dgui bench core|link|loop|vision|ycb|gaze [options]");
-    };
-    let mut rest = vec![format!("{} {name}", args[0])];
-    rest.extend(args[2..].iter().cloned());
-    match name.as_str() {
-        "core" => self::core::main(&rest),
-        "link" => crate::robot::bench::main(&rest),
-        "loop" => self::rt_loop::main(&rest),
-        "vision" => crate::vision::bench::main(&rest),
-        "gaze" => crate::gaze::bench::main(&rest),
-        "ycb" => crate::sim::ycb::bench::main(&rest),
-        other => anyhow::bail!("unknown benchmark '{other}' (core|link|loop|vision|ycb|gaze)"),
+pub mod core;
+pub mod gaze;
+pub mod robot_link;
+pub mod rt_loop;
+pub mod vision;
+
+#[derive(Subcommand, Debug)]
+pub enum Bench {
+    /// Executive step compute time.
+    Core(core::Args),
+    /// State → command round trip against the simulated Panda over loopback FCI.
+    Link(robot_link::Args),
+    /// RT loop tick lateness, self-clocked and against the simulated Panda.
+    Loop(rt_loop::Args),
+    /// Marker detection and gaze → intent latency.
+    Vision(vision::Args),
+    /// The Tobii client against the simulated glasses.
+    Gaze(gaze::Args),
+    /// Simulated YCB sessions over seeds.
+    Ycb(crate::sim::ycb::bench::Args),
+}
+
+/// `wiring` builds the production controller for the benches that run one.
+pub fn main(b: Bench, wiring: crate::exec::engine::Wiring) -> anyhow::Result<ExitCode> {
+    match b {
+        Bench::Core(a) => core::main(a),
+        Bench::Link(a) => robot_link::main(a),
+        Bench::Loop(a) => rt_loop::main(a),
+        Bench::Vision(a) => vision::main(a),
+        Bench::Gaze(a) => gaze::main(a),
+        Bench::Ycb(a) => crate::sim::ycb::bench::main(a, wiring),
     }
 }

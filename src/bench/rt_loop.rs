@@ -8,7 +8,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use clap::Parser;
 use dgui_rt::executive::{ExecConfig, Executive, RobotInput};
 use dgui_rt::health::Health;
 use dgui_rt::intent::{Action, Intent};
@@ -20,9 +19,9 @@ use crate::exec::fci_link::{collision_from_config, FciLink};
 use crate::robot::fci_client::ConnectOptions;
 use crate::sim::panda::{SimConfig, SimPanda};
 
-#[derive(Parser)]
+#[derive(clap::Args, Debug)]
 #[command(about = "RT loop tick lateness (JSON lines), beside cyclictest")]
-struct Args {
+pub struct Args {
     #[arg(long, default_value_t = 30)]
     seconds: u64,
     /// Loopback address for the simulated Panda.
@@ -219,8 +218,7 @@ fn report_cyclictest(child: Option<std::process::Child>, label: &str) {
     }
 }
 
-pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
-    let a = Args::parse_from(args);
+pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     let n = (a.seconds as usize + 2) * 1000;
 
     let ct = if a.no_cyclictest {
@@ -261,7 +259,7 @@ pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
         state_timeout: Duration::from_millis(100),
         ..ConnectOptions::default()
     };
-    let collision = collision_from_config(&crate::appliance::config::CollisionConfig::default());
+    let collision = collision_from_config(&crate::config::CollisionConfig::default());
     let mut link = TimedFci {
         link: FciLink::open(ip, &opts, collision)?,
         first: None,

@@ -6,6 +6,7 @@
 //! pipeline emits through [`Confirm::filter`], and call [`Confirm::poll`] on every gaze
 //! sample; whatever either returns goes to the executive.
 
+pub mod config;
 pub mod evdev;
 pub mod gate;
 pub mod gpio;
@@ -14,7 +15,7 @@ pub mod source;
 use dgui_rt::intent::Action;
 use dgui_rt::time::{Duration, Instant};
 
-use crate::appliance::config::{ConfirmConfig, SwitchKind};
+use config::{ConfirmConfig, SwitchKind};
 pub use gate::{ActionSet, Gate, GateConfig, GateCounters, Pending};
 pub use source::{StatsSnapshot, SwitchSource, SwitchSpec};
 

@@ -18,8 +18,8 @@ use dgui_rt::record::RECORD_SIZE;
 use dgui_rt::runner::{self, RobotLink, RtGrant, RtIo, RtSettings, Telemetry};
 use dgui_rt::settings::Settings;
 
-use crate::appliance::config::Config;
-use crate::appliance::engine::{CommandRx, RtEngine, RtHandle};
+use crate::config::Config;
+use crate::contract::engine::{CommandRx, RtEngine, RtHandle};
 
 pub const INTENT_QUEUE: usize = 64;
 pub const GRIPPER_QUEUE: usize = 16;
@@ -149,7 +149,7 @@ impl RtEngine for ExecEngine {
     ) -> anyhow::Result<Box<dyn RtHandle>> {
         let mut factory = self.factory.take().context("engine already started")?;
         let (irx, srx, gtx, ttx) = self.rt_ends.take().context("engine already started")?;
-        let exec_cfg = super::config_map::exec_config(cfg);
+        let exec_cfg = crate::config::rt_map::exec_config(cfg);
         let stop = Arc::new(AtomicBool::new(false));
         let log_stop = Arc::new(AtomicBool::new(false));
 
@@ -258,3 +258,14 @@ impl LinkFactory for LoopbackFactory {
         Ok(Box::new(runner::LoopbackLink::new(self.start)))
     }
 }
+
+/// How a caller builds the production controller (engine and hooks) around a robot link;
+/// `cli::wiring::production` is the one real one. Layers above `exec` that run a
+/// controller (the simulated session, the benches) are handed it rather than import it.
+pub type Wiring = fn(
+    Box<dyn LinkFactory>,
+    Option<std::path::PathBuf>,
+) -> (
+    Box<dyn crate::contract::engine::RtEngine>,
+    crate::contract::service_hook::Hooks,
+);

@@ -14,10 +14,10 @@ use dgui_rt::kinematics::Joints;
 use dgui_rt::runner::{LinkError as RtLinkError, RobotLink};
 
 use super::engine::LinkFactory;
-use crate::appliance::config::Config;
+use crate::config::Config;
 use dgui_rt::fci::SetCollisionBehaviorRequest;
 
-use crate::appliance::config::CollisionConfig;
+use crate::config::CollisionConfig;
 use crate::robot::error::LinkError;
 use crate::robot::fci_client::{ConnectOptions, FciClient};
 

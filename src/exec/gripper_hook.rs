@@ -10,7 +10,7 @@ use dgui_rt::executive::GripperRequest;
 use dgui_rt::queue::Rx;
 use tokio::task::JoinHandle;
 
-use crate::appliance::service_hook::{HookContext, ServiceHook};
+use crate::contract::service_hook::{HookContext, ServiceHook};
 use crate::robot::gripper::{GripperClient, GripperOptions};
 
 pub struct GripperHook {

@@ -1,13 +1,12 @@
 //! Host side of the real-time executive: the RT engine for `dgui run`, the configuration
 //! mapping, session logs, and replay.
 
-pub mod config_map;
 pub mod engine;
 pub mod fci_link;
+pub mod feedback_hook;
 pub mod gripper_hook;
 pub mod log;
 pub mod macro_player;
-pub mod replay_cli;
 pub mod telemetry_hook;
 pub mod user_side;
 pub mod vision_hook;

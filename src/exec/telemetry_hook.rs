@@ -8,7 +8,7 @@ use dgui_rt::queue::RingRx;
 use dgui_rt::runner::Telemetry;
 use tokio::task::JoinHandle;
 
-use crate::appliance::service_hook::{HookContext, ServiceHook};
+use crate::contract::service_hook::{HookContext, ServiceHook};
 
 pub struct TelemetryHook {
     pub rx: RingRx<Telemetry, 1024>,

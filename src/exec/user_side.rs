@@ -13,11 +13,11 @@ use dgui_rt::settings::Settings;
 use dgui_rt::time::Instant;
 
 use super::macro_player::{MacroPlayer, MacroRecorder, Observed, Progress};
-use crate::appliance::config::Config;
-use crate::appliance::control_protocol::HostRequest;
-use crate::appliance::engine::CommandSink;
+use crate::config::Config;
+use crate::contract::engine::CommandSink;
 use crate::interface::user::{list_users, UserProfile};
 use crate::interface::{ButtonAction, VisionConfig};
+use dgui_wire::control::HostRequest;
 
 /// The vision configuration a user profile asks for: the service's layout and camera
 /// (or the user's own layout), the user's dwell profile, macro buttons resolved.
@@ -77,7 +77,7 @@ impl UserSide {
     pub fn new(cfg: &Config, settings: Tx<Settings>) -> Self {
         UserSide {
             dir: cfg.users.dir.clone(),
-            cage: super::config_map::plan_cage(cfg),
+            cage: crate::config::rt_map::plan_cage(cfg),
             user: None,
             player: None,
             recorder: None,

@@ -14,8 +14,8 @@ use dgui_rt::settings::Settings;
 use tokio::task::JoinHandle;
 
 use super::user_side::{vision_config_for, UserSide};
-use crate::appliance::config::{Config, VideoTransport};
-use crate::appliance::service_hook::{HookContext, ServiceHook};
+use crate::config::{Config, VideoTransport};
+use crate::contract::service_hook::{HookContext, ServiceHook};
 use crate::feedback::{ActivationKind, Cue, CueTx};
 use crate::gaze::tobii::{TobiiConfig, TobiiGlasses, VideoTransport as TobiiVideo};
 use crate::gaze::{GazeEvent, GazeSource, LinkStatus, Next, Stream};

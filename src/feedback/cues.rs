@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use dgui_rt::mode::{EStopReason, Mode};
 
-use crate::appliance::config::FeedbackCue;
+use super::config::FeedbackCue;
 
 /// How a D-GUI button fired.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]

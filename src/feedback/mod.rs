@@ -9,12 +9,13 @@
 //! - [`lights`]: the external light program;
 //! - [`gate`]: rate limit and coalescing (pure);
 //! - [`player`]: the sound thread;
-//! - [`hook`]: the `feedback` service hook that ties them together.
+//!
+//! The `feedback` service hook that ties them together is `exec::feedback_hook`.
 
 pub mod alsa;
+pub mod config;
 pub mod cues;
 pub mod gate;
-pub mod hook;
 pub mod lights;
 pub mod player;
 pub mod tone;

@@ -24,15 +24,13 @@
 //! - Local times come from a device→local clock map ([`clock`]) that can step when it
 //!   learns a smaller network delay or the device reboots: use `device_ts` for ordering.
 
-pub mod bench;
 pub mod clock;
+pub mod config;
 pub mod counters;
-pub mod datagram;
 pub mod decoder;
 pub mod link;
 pub mod live_core;
 pub mod merge;
-pub mod mpegts;
 pub mod record;
 pub mod replay;
 pub mod rtsp_capture;
@@ -41,6 +39,7 @@ pub mod sync;
 pub mod tobii;
 
 use dgui_rt::time::Instant;
+pub use dgui_wire::{mpegts, tobii as datagram};
 
 pub use clock::monotonic_now;
 pub use counters::GazeCounters;

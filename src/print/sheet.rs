@@ -1,6 +1,6 @@
 //! What goes on paper: each rigid group's markers, button symbols, dashed zones and
 //! captions in the group's own frame (mm, y down like paper), built from the same artwork
-//! the renderer uses ([`crate::vision::art`]), then a page of placed groups.
+//! the renderer uses ([`crate::render::art`]), then a page of placed groups.
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
@@ -9,7 +9,7 @@ use opencv::imgproc;
 
 use super::geom::{apply, flip_y, piece_to_anchor, Aff, Bounds};
 use crate::interface::{ButtonAction, Interface};
-use crate::vision::art::{button_texture, marker_texture};
+use crate::render::art::{button_texture, marker_texture};
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Paper {

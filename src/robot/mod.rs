@@ -2,8 +2,8 @@
 //! client for a normal thread ([`GripperClient`]), both on the sans-IO codec in
 //! `dgui_rt::fci`.
 
-pub mod bench;
 pub mod collision;
+pub mod config;
 pub mod error;
 pub mod fci_client;
 mod framed;

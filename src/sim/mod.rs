@@ -3,8 +3,5 @@
 //! synthetic user, and the YCB session that ties them together.
 
 pub mod glasses;
-pub mod glasses_cli;
 pub mod panda;
-pub mod panda_cli;
 pub mod ycb;
-pub mod ycb_cli;

@@ -11,8 +11,8 @@ use opencv::core::{Mat, Scalar, CV_8UC3};
 
 use super::producers::{FrameProducer, GazeProducer, SimTime};
 use super::{encoder::Encoder, wire, FrameTruth, SimGlassesConfig};
-use crate::gaze::mpegts::TsDemuxer;
 use crate::gaze::record::{LIVEDATA, SCENE};
+use dgui_wire::mpegts::TsDemuxer;
 
 #[derive(Clone, Debug)]
 pub struct RecordSummary {

@@ -14,7 +14,7 @@ use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use crate::gaze::mpegts::{nal_units, AccessUnit};
+use dgui_wire::mpegts::{nal_units, AccessUnit};
 
 const MTU_PAYLOAD: usize = 1400;
 const PT: u8 = 96;

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use opencv::core::{Mat, Scalar, CV_8UC3};
 
 use super::{encoder, wire, FrameProducer, FrameTruth, GazeProducer, Shared, SimTime, TRUTH_KEEP};
-use crate::gaze::mpegts::{AccessUnit, TsDemuxer};
+use dgui_wire::mpegts::{AccessUnit, TsDemuxer};
 
 pub(super) fn control_loop(s: &Shared) {
     let mut buf = [0u8; 2048];

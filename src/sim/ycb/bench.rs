@@ -5,16 +5,15 @@
 use std::net::IpAddr;
 use std::process::ExitCode;
 
-use clap::Parser;
 use serde_json::json;
 
 use super::params::UserParams;
 use super::report::{PAPER_PICK_S, PAPER_PLACE_S, PAPER_SCORE, PAPER_TOTAL_S};
 use super::session::{run_session, SessionOptions, SessionResult};
 
-#[derive(Parser, Debug)]
+#[derive(clap::Args, Debug)]
 #[command(about = "YCB Block Pick-and-Place over seeds (simulated, real time)")]
-struct Args {
+pub struct Args {
     #[arg(long, default_value_t = 5)]
     seeds: u64,
     #[arg(long, default_value_t = 8)]
@@ -84,15 +83,7 @@ impl Series {
     }
 }
 
-pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
-    let a = match Args::try_parse_from(args) {
-        Ok(a) => a,
-        Err(e) => {
-            let _ = e.print();
-            return Ok(ExitCode::from(if e.use_stderr() { 2 } else { 0 }));
-        }
-    };
-    crate::sim::ycb_cli::init_logging();
+pub fn main(a: Args, wiring: crate::exec::engine::Wiring) -> anyhow::Result<ExitCode> {
     eprintln!(
         "bench ycb: {} seeds × {} blocks, real time (1 kHz FCI wall clock) — this takes a while",
         a.seeds, a.blocks
@@ -128,7 +119,7 @@ pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
                 progress_stderr: true,
                 ..SessionOptions::default()
             };
-            let r = run_session(&o)?;
+            let r = run_session(&o, wiring)?;
             println!(
                 "{}",
                 json!({"bench": "ycb", "series": name, "seed": seed, "blocks": a.blocks,

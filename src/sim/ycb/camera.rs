@@ -16,12 +16,12 @@ use super::scoring::Stencil;
 use super::table::{plate_centre, EYE};
 use super::user::{group_poses, UserShared};
 use crate::interface::{CameraModel, Interface, RigidGroup};
+use crate::render::art::{InterfaceArt, Placed};
+use crate::render::scene::{look_at, Background, Plane, RenderOpts, Renderer, Scene, Texture};
+use crate::render::synth::on_table;
 use crate::sim::glasses::{FrameProducer, SimTime};
 use crate::sim::panda::world::BLOCK_SIZE;
 use crate::sim::panda::SimHandle;
-use crate::vision::art::{InterfaceArt, Placed};
-use crate::vision::render::{look_at, Background, Plane, RenderOpts, Renderer, Scene, Texture};
-use crate::vision::synth::on_table;
 
 /// Saving annotated frames: every `every_s` seconds of session, at most `max`.
 pub struct OverlayOpts {

@@ -137,7 +137,7 @@ mod tests {
             &default_layout_text(),
         )
         .unwrap();
-        let loaded = crate::appliance::config::load(&g.config).unwrap_or_else(|e| panic!("{e}"));
+        let loaded = crate::config::load(&g.config).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(loaded.config.cage.min, CAGE_MIN);
         let back = CameraModel::from_toml_file(&g.calibration).unwrap();
         assert_eq!(back.width, 960);

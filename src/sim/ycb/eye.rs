@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use super::params::UserParams;
 use super::table::EYE;
 use crate::interface::CameraModel;
-use crate::vision::render::look_at;
+use crate::render::scene::look_at;
 
 /// What the user looks at.
 #[derive(Copy, Clone, Debug, PartialEq)]

@@ -23,9 +23,9 @@ use super::policy::Event;
 use super::scoring::{self, Outcome, Score};
 use super::table::{self, START_Q, TABLE_Z};
 use super::user::{SyntheticUser, UserSetup, UserShared};
-use crate::appliance::config;
 use crate::appliance::run::{run, RunOptions};
-use crate::appliance::service_hook::Hooks;
+use crate::config;
+use crate::exec::engine::Wiring;
 use crate::interface::{CameraModel, Interface};
 use crate::sim::glasses::{SimGlasses, SimGlassesConfig, SimVideo};
 use crate::sim::panda::world::BLOCK_SIZE;
@@ -200,12 +200,9 @@ fn score_world(w: &WorldSnapshot, n: usize) -> (Score, Vec<[f64; 3]>) {
     (scoring::score(&poses, &sq), pos)
 }
 
-/// The production engine and hooks, exactly as `dgui run --engine fci` builds them.
-fn controller() -> (Box<dyn crate::appliance::engine::RtEngine>, Hooks) {
-    crate::appliance::run_cli::production(Box::new(crate::exec::fci_link::FciFactory), None)
-}
-
-pub fn run_session(o: &SessionOptions) -> anyhow::Result<SessionResult> {
+/// `wiring` builds the controller exactly as `dgui run --engine fci` does
+/// (`cli::wiring::production`).
+pub fn run_session(o: &SessionOptions, wiring: Wiring) -> anyhow::Result<SessionResult> {
     anyhow::ensure!(
         (1..=8).contains(&o.blocks),
         "--blocks must be 1..=8 (the stencil has 8 squares)"
@@ -217,12 +214,16 @@ pub fn run_session(o: &SessionOptions) -> anyhow::Result<SessionResult> {
         o.seed
     ));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let r = run_in(o, &dir);
+    let r = run_in(o, &dir, wiring);
     let _ = std::fs::remove_dir_all(&dir);
     r
 }
 
-fn run_in(o: &SessionOptions, dir: &std::path::Path) -> anyhow::Result<SessionResult> {
+fn run_in(
+    o: &SessionOptions,
+    dir: &std::path::Path,
+    wiring: Wiring,
+) -> anyhow::Result<SessionResult> {
     let cam = CameraModel::tobii_g2_1080p().scaled_to(o.width, o.height);
     let generated = config_gen::write(
         dir,
@@ -295,7 +296,7 @@ fn run_in(o: &SessionOptions, dir: &std::path::Path) -> anyhow::Result<SessionRe
     )
     .with_context(|| format!("simulated glasses on {}", o.glasses))?;
 
-    let (engine, hooks) = controller();
+    let (engine, hooks) = wiring(Box::new(crate::exec::fci_link::FciFactory), None);
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(None);
     let ctl = std::thread::Builder::new()
         .name("ycb-controller".into())

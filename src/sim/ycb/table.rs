@@ -5,8 +5,8 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::scoring::Stencil;
+use crate::render::synth::{facing_user, on_table};
 use crate::sim::panda::world::BLOCK_SIZE;
-use crate::vision::synth::{facing_user, on_table};
 
 /// Start pose: the Franka Hand pointing down, TCP at about (0.5, 0, 0.12).
 pub const START_Q: [f64; 7] = [

@@ -17,9 +17,9 @@ use super::params::UserParams;
 use super::policy::{Event, Look, Obs, Policy, Step, Tuning};
 use super::table::{card_centre, plate_centre};
 use crate::interface::{CameraModel, DwellKind, Interface, Profile, RigidGroup};
+use crate::render::art::{group_centre, Placed};
 use crate::sim::glasses::{GazeProducer, SimTime};
 use crate::sim::panda::{SimHandle, WorldSnapshot};
-use crate::vision::art::{group_centre, Placed};
 
 /// Head poses and gaze points the user produced, for the camera and the overlays.
 #[derive(Default)]

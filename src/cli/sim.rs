@@ -1,0 +1,110 @@
+//! `dgui sim`: a closed-loop simulated YCB Block Pick-and-Place session — simulated Panda
+//! and glasses on loopback, the controller as `dgui run` starts it, a synthetic user
+//! looking at the printed interface. Runs in real time.
+
+use std::net::IpAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use crate::sim::ycb::params::UserParams;
+use crate::sim::ycb::report;
+use crate::sim::ycb::session::{run_session, SessionOptions};
+
+#[derive(clap::Args, Debug, Clone)]
+#[command(about = "Simulated YCB Block Pick-and-Place session (real time, closed loop)")]
+pub struct Args {
+    /// Seed of the synthetic user (noise, latency jitter, glances, drift).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Blocks to move (1..=8).
+    #[arg(long, default_value_t = 8)]
+    pub blocks: usize,
+    /// Give up after this many seconds of session.
+    #[arg(long, default_value_t = 900.0)]
+    pub timeout: f64,
+    /// Fixation noise σ (degrees).
+    #[arg(long = "noise-deg", default_value_t = 1.0)]
+    pub noise_deg: f64,
+    /// Saccade latency (ms).
+    #[arg(long = "latency-ms", default_value_t = 200.0)]
+    pub latency_ms: f64,
+    /// Calibration drift σ (degrees).
+    #[arg(long = "drift-deg", default_value_t = 0.5)]
+    pub drift_deg: f64,
+    /// A steady user: no noise, drift, glances away, blinks or head motion.
+    #[arg(long = "zero-noise")]
+    pub zero_noise: bool,
+    /// Scene video size (the camera calibration is scaled to it).
+    #[arg(long, default_value_t = 960)]
+    pub width: u32,
+    #[arg(long, default_value_t = 540)]
+    pub height: u32,
+    /// Scene video frame rate.
+    #[arg(long, default_value_t = 25)]
+    pub fps: u32,
+    /// Loopback addresses of the simulated robot and glasses.
+    #[arg(long, default_value = "127.0.0.120")]
+    pub robot: IpAddr,
+    #[arg(long, default_value = "127.0.0.121")]
+    pub glasses: IpAddr,
+    /// Save a few scene frames with zones and gaze drawn into this directory.
+    #[arg(long)]
+    pub overlay: Option<PathBuf>,
+    /// Print the result as one JSON object instead of tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Print every step of the synthetic user's task as it happens.
+    #[arg(long, short)]
+    pub verbose: bool,
+}
+
+impl Args {
+    pub fn user(&self) -> UserParams {
+        let base = if self.zero_noise {
+            UserParams::zero_noise()
+        } else {
+            UserParams {
+                noise_deg: self.noise_deg,
+                drift_deg: self.drift_deg,
+                ..UserParams::default()
+            }
+        };
+        UserParams {
+            latency_ms: self.latency_ms,
+            ..base
+        }
+    }
+
+    pub fn session(&self) -> SessionOptions {
+        SessionOptions {
+            seed: self.seed,
+            blocks: self.blocks,
+            timeout_s: self.timeout,
+            width: self.width,
+            height: self.height,
+            fps: self.fps,
+            user: self.user(),
+            robot: self.robot,
+            glasses: self.glasses,
+            overlay: self.overlay.clone(),
+            progress: !self.json,
+            verbose: self.verbose && !self.json,
+            progress_stderr: false,
+        }
+    }
+}
+
+/// Warnings from the controller go to stderr; `RUST_LOG` shows more.
+pub fn main(a: Args) -> anyhow::Result<ExitCode> {
+    let r = run_session(&a.session(), super::wiring::production)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        report::print(&r);
+    }
+    Ok(if r.completed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}

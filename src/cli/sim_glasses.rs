@@ -1,0 +1,128 @@
+//! `dgui sim-glasses`: simulated Tobii Pro Glasses 2 on loopback (see `sim::glasses`).
+
+use std::net::IpAddr;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use crate::sim::glasses::{ArucoFrames, ScriptedGaze, SimGlasses, SimGlassesConfig, SimVideo};
+
+#[derive(clap::Args, Debug)]
+#[command(
+    about = "Simulated Tobii Pro Glasses 2: gaze JSON and H.264 MPEG-TS scene video over UDP :49152"
+)]
+pub struct Args {
+    /// Address to serve on (loopback; use distinct 127.0.0.N for parallel glasses).
+    #[arg(long, default_value = "127.0.0.1")]
+    listen: IpAddr,
+    #[arg(long, default_value_t = crate::gaze::TOBII_PORT)]
+    port: u16,
+    /// Scene video: none, MPEG-TS over UDP, or that and RTSP on :8554 too.
+    #[arg(long, value_enum, default_value = "mpegts")]
+    video: VideoArg,
+    #[arg(long, default_value_t = 50)]
+    gaze_hz: u32,
+    #[arg(long, default_value_t = 25)]
+    fps: u32,
+    #[arg(long, default_value_t = 1920)]
+    width: i32,
+    #[arg(long, default_value_t = 1080)]
+    height: i32,
+    /// Send a `pts` sync packet every N frames.
+    #[arg(long, default_value_t = 5)]
+    sync_every: u32,
+    /// Stamp the frame index into each frame (for sync checks).
+    #[arg(long)]
+    stamp: bool,
+    /// Drop off the network every this many seconds…
+    #[arg(long)]
+    vanish_every: Option<f64>,
+    /// …for this many seconds.
+    #[arg(long, default_value_t = 5.0)]
+    vanish_for: f64,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Instead of serving, write a recording folder of `duration` seconds and exit.
+    #[arg(long)]
+    record_to: Option<std::path::PathBuf>,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum VideoArg {
+    None,
+    Mpegts,
+    Rtsp,
+}
+
+pub fn main(a: Args) -> anyhow::Result<ExitCode> {
+    let cfg = SimGlassesConfig {
+        listen: a.listen,
+        port: a.port,
+        video: if a.video == VideoArg::None {
+            SimVideo::None
+        } else {
+            SimVideo::Mpegts
+        },
+        rtsp: a.video == VideoArg::Rtsp,
+        gaze_hz: a.gaze_hz,
+        fps: a.fps,
+        width: a.width,
+        height: a.height,
+        sync_every: a.sync_every,
+        ..SimGlassesConfig::default()
+    };
+    let mut frames = ArucoFrames::default_layout(a.width, a.height)?;
+    if a.stamp {
+        frames = frames.with_stamp();
+    }
+    if let Some(dir) = a.record_to {
+        let secs = a.duration.unwrap_or(60.0);
+        let s = crate::sim::glasses::offline::record_session(
+            &cfg,
+            &mut frames,
+            &mut ScriptedGaze::tour(),
+            secs,
+            &dir,
+        )?;
+        println!(
+            "{}",
+            serde_json::json!({"recorded": dir.display().to_string(), "frames": s.frames.len(), "gaze_samples": s.gaze_samples, "lines": s.lines})
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let sim = SimGlasses::spawn(cfg, Box::new(frames), Box::new(ScriptedGaze::tour()))?;
+    eprintln!(
+        "sim-glasses: serving on {} (video {:?})",
+        sim.local_addr(),
+        a.video
+    );
+    let start = Instant::now();
+    let mut gone = false;
+    let mut last_report = Instant::now();
+    loop {
+        std::thread::sleep(Duration::from_millis(100));
+        let t = start.elapsed().as_secs_f64();
+        if a.duration.is_some_and(|d| t >= d) {
+            break;
+        }
+        if let Some(every) = a.vanish_every {
+            let phase = t % (every + a.vanish_for);
+            let should = phase >= every;
+            if should != gone {
+                gone = should;
+                sim.vanish(gone);
+                eprintln!("sim-glasses: {}", if gone { "vanished" } else { "back" });
+            }
+        }
+        if last_report.elapsed() >= Duration::from_secs(10) {
+            last_report = Instant::now();
+            let s = sim.stats();
+            eprintln!(
+                "sim-glasses: peers data {} video {}; sent gaze {} sync {} ts-datagrams {}; frames {}",
+                s.data_peers, s.video_peers, s.gaze_sent, s.sync_sent, s.ts_datagrams_sent, s.frames_encoded
+            );
+        }
+    }
+    sim.shutdown();
+    Ok(ExitCode::SUCCESS)
+}

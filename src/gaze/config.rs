@@ -1,0 +1,50 @@
+//! `[glasses]`: where the eye tracker is and how its scene video arrives.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VideoTransport {
+    /// `rtsp://IP:8554/live/scene`
+    Rtsp,
+    /// MPEG-TS over UDP after a `live.video.unicast` keep-alive.
+    Mpegts,
+}
+
+impl VideoTransport {
+    pub const NAMES: [&'static str; 2] = ["rtsp", "mpegts"];
+    pub fn name(self) -> &'static str {
+        match self {
+            VideoTransport::Rtsp => "rtsp",
+            VideoTransport::Mpegts => "mpegts",
+        }
+    }
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "rtsp" => Some(VideoTransport::Rtsp),
+            "mpegts" => Some(VideoTransport::Mpegts),
+            _ => None,
+        }
+    }
+}
+
+/// Gaze rates the Tobii Pro Glasses 2 offer (`sys_et_freq`).
+pub const GAZE_RATES_HZ: [u32; 2] = [50, 100];
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GlassesConfig {
+    pub address: String,
+    pub video: VideoTransport,
+    pub gaze_hz: u32,
+}
+
+impl Default for GlassesConfig {
+    fn default() -> Self {
+        GlassesConfig {
+            address: "192.168.71.50".into(),
+            video: VideoTransport::Rtsp,
+            gaze_hz: 50,
+        }
+    }
+}
