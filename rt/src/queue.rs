@@ -2,8 +2,6 @@
 //!
 //! - [`channel`]: SPSC FIFO (heapless). Full ⇒ the *producer* drops the new item and counts
 //!   it. For intents and commands: the consumer drains a bounded number per tick.
-//! - [`Latest`]: a single-value slot (seqlock). The writer never waits; a reader retries
-//!   while a write is in flight. For "the newest X" state summaries.
 //! - [`ring`]: SPSC ring where a full ring overwrites the oldest entry and the reader
 //!   learns how many it missed. For telemetry: the RT thread must never block on a slow
 //!   logger, and the newest data matters most.
@@ -82,54 +80,6 @@ impl<T> Rx<T> {
     }
     pub fn is_empty(&self) -> bool {
         self.inner.len() == 0
-    }
-}
-
-/// Latest-value slot: one writer, any number of readers, no locks.
-pub struct Latest<T: Copy> {
-    seq: AtomicU64,
-    value: UnsafeCell<T>,
-}
-
-// SAFETY: the seqlock protocol ensures readers only return values not torn by a write;
-// one writer at a time is the caller's contract (documented on `store`).
-unsafe impl<T: Copy + Send> Sync for Latest<T> {}
-unsafe impl<T: Copy + Send> Send for Latest<T> {}
-
-impl<T: Copy> Latest<T> {
-    pub fn new(init: T) -> Self {
-        Latest {
-            seq: AtomicU64::new(0),
-            value: UnsafeCell::new(init),
-        }
-    }
-
-    /// Only one thread may call `store` (the RT thread).
-    pub fn store(&self, v: T) {
-        let s = self.seq.load(Ordering::Relaxed);
-        self.seq.store(s.wrapping_add(1), Ordering::Relaxed);
-        fence(Ordering::Release);
-        // SAFETY: single writer; readers detect the odd sequence and retry.
-        unsafe { core::ptr::write_volatile(self.value.get(), v) };
-        self.seq.store(s.wrapping_add(2), Ordering::Release);
-    }
-
-    /// The newest value and how many stores have happened.
-    pub fn load(&self) -> (T, u64) {
-        loop {
-            let s1 = self.seq.load(Ordering::Acquire);
-            if s1 & 1 == 1 {
-                core::hint::spin_loop();
-                continue;
-            }
-            // SAFETY: may race with a write; the sequence check below discards torn reads,
-            // and T: Copy has no drop or invariants to break.
-            let v = unsafe { core::ptr::read_volatile(self.value.get()) };
-            fence(Ordering::Acquire);
-            if self.seq.load(Ordering::Relaxed) == s1 {
-                return (v, s1 / 2);
-            }
-        }
     }
 }
 
@@ -283,25 +233,5 @@ mod tests {
         }
         t.join().unwrap();
         assert_eq!(seen + rx.missed(), 100_000);
-    }
-
-    #[test]
-    fn latest_slot_returns_newest_untorn() {
-        let slot = Arc::new(Latest::new([0u64; 8]));
-        let w = slot.clone();
-        let t = std::thread::spawn(move || {
-            for i in 1..=50_000u64 {
-                w.store([i; 8]);
-            }
-        });
-        loop {
-            let (v, n) = slot.load();
-            assert!(v.iter().all(|x| *x == v[0]), "torn read {v:?}");
-            if n == 50_000 {
-                assert_eq!(v[0], 50_000);
-                break;
-            }
-        }
-        t.join().unwrap();
     }
 }
