@@ -18,16 +18,8 @@ use crate::record::{gripper_code, Record};
 use crate::settings::Settings;
 use crate::time::{Duration, Instant};
 
-/// CLOCK_MONOTONIC in µs. The only clock read in the core, and only by the runner.
-pub fn monotonic_now() -> Instant {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: valid pointer to a timespec; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    Instant::from_micros(ts.tv_sec as u64 * 1_000_000 + ts.tv_nsec as u64 / 1000)
-}
+/// Kept at its old path; the one implementation lives in [`crate::time`].
+pub use crate::time::monotonic_now;
 
 /// What the OS granted the RT thread. Never pretend: callers log and report this.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
