@@ -45,25 +45,33 @@ impl SimClock {
 
     /// Move time forward by `d` and wake every sleeper whose deadline has come.
     pub fn advance(&self, d: Duration) {
-        let mut s = self.lock();
-        s.now += d;
-        drop(s);
-        self.inner.moved.notify_all();
+        let s = self.lock();
+        let t = s.now + d;
+        self.move_to(s, t);
     }
 
     /// Move time to `t`. Earlier than now is ignored: the clock is monotonic, and code that
     /// reads it relies on that as it would on CLOCK_MONOTONIC.
     pub fn set(&self, t: Instant) {
-        let mut s = self.lock();
-        if t <= s.now {
-            return;
+        let s = self.lock();
+        if t > s.now {
+            self.move_to(s, t);
         }
+    }
+
+    fn move_to(&self, mut s: MutexGuard<'_, State>, t: Instant) {
         s.now = t;
+        // Struck off here, under the same lock that moves time, rather than by each sleeper
+        // when it gets to run: once `advance` returns, `sleepers` no longer counts a thread
+        // that is due, so a lockstep driver cannot mistake it for one still waiting.
+        s.sleepers.retain(|&d| d > t);
         drop(s);
         self.inner.moved.notify_all();
     }
 
-    /// How many threads are blocked in [`Clock::sleep_until`] on this timeline.
+    /// How many threads are blocked in [`Clock::sleep_until`] on this timeline with their
+    /// deadline still ahead. A thread is no longer counted from the moment time reaches its
+    /// deadline, even if it has not been scheduled to run yet.
     pub fn sleepers(&self) -> usize {
         self.lock().sleepers.len()
     }
@@ -106,14 +114,12 @@ impl Clock for SimClock {
         }
         s.sleepers.push(t);
         self.inner.parked.notify_all();
-        let mut s = self
-            .inner
-            .moved
-            .wait_while(s, |s| s.now < t)
-            .unwrap_or_else(|e| e.into_inner());
-        if let Some(i) = s.sleepers.iter().position(|&d| d == t) {
-            s.sleepers.swap_remove(i);
-        }
+        drop(
+            self.inner
+                .moved
+                .wait_while(s, |s| s.now < t)
+                .unwrap_or_else(|e| e.into_inner()),
+        );
     }
 }
 
@@ -169,44 +175,42 @@ mod tests {
         assert!(!worker.is_finished());
         assert_eq!(c.sleepers(), 1);
         c.advance(Duration::from_millis(6));
+        assert_eq!(
+            c.sleepers(),
+            0,
+            "due, so no longer counted, even before it runs"
+        );
         assert_eq!(worker.join().unwrap(), Instant::from_millis(12));
-        assert_eq!(c.sleepers(), 0);
     }
 
     #[test]
     fn a_lockstep_driver_serves_every_sleeper_in_deadline_order() {
         let c = SimClock::new();
+        let (done_tx, done_rx) = std::sync::mpsc::channel();
         let workers: Vec<_> = [30u64, 10, 20]
             .into_iter()
             .map(|ms| {
-                let c = c.clone();
+                let (c, done) = (c.clone(), done_tx.clone());
                 std::thread::spawn(move || {
                     c.sleep_until(Instant::from_millis(ms));
-                    (ms, c.now())
+                    done.send((ms, c.now())).unwrap();
                 })
             })
             .collect();
         assert!(c.wait_for_sleepers(3, PATIENCE));
         let mut served = Vec::new();
         while let Some(t) = c.next_wake() {
-            served.push(t);
-            let before = c.sleepers();
             c.set(t);
-            // Wait until the woken worker has left before looking for the next deadline.
-            let t0 = std::time::Instant::now();
-            while c.sleepers() == before && t0.elapsed() < PATIENCE {
-                std::thread::yield_now();
-            }
+            // Lockstep: time stays put until the woken worker has finished its step, so it
+            // observes exactly its own deadline.
+            let (ms, woke) = done_rx.recv_timeout(PATIENCE).unwrap();
+            assert_eq!(woke, Instant::from_millis(ms));
+            served.push(woke);
         }
         for w in workers {
-            let (ms, woke) = w.join().unwrap();
-            assert_eq!(woke, Instant::from_millis(ms));
+            w.join().unwrap();
         }
-        assert_eq!(
-            served,
-            [10, 20, 30].map(Instant::from_millis).to_vec(),
-            "jumped straight to each deadline"
-        );
+        assert_eq!(served, [10, 20, 30].map(Instant::from_millis).to_vec());
     }
 
     #[test]
