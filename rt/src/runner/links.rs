@@ -1,0 +1,120 @@
+//! The robot side of the RT loop: the [`RobotLink`] trait, its small `Copy` error, and
+//! the two links that need no robot.
+
+use crate::executive::RobotInput;
+use crate::kinematics::Joints;
+use crate::time::Duration;
+
+use super::ticker::{Histogram, Ticker};
+
+/// A link failure, small and `Copy` so the RT loop can match on it without allocating.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum LinkError {
+    /// No state within the link timeout.
+    Timeout,
+    /// The robot aborted the motion (reflex); a new motion must be started after recovery.
+    MotionAborted,
+    /// Socket closed or unusable.
+    Disconnected,
+}
+
+/// The robot side of the loop. Implemented over FCI sockets by the appliance, and by
+/// [`LoopbackLink`] for dry runs and tests.
+pub trait RobotLink {
+    /// Block until the next robot state.
+    fn recv(&mut self) -> Result<RobotInput, LinkError>;
+    /// Answer the state `message_id` with a joint-velocity command.
+    fn send(&mut self, message_id: u64, dq_c: &Joints) -> Result<(), LinkError>;
+    /// Finish the motion cleanly (the arm is at rest). Called once on shutdown.
+    fn finish(&mut self) -> Result<(), LinkError>;
+    /// Try to get back to a running motion after a failure: reconnect and/or recover,
+    /// then start a new motion. Returns the joint velocity the robot has now.
+    fn restore(&mut self) -> Result<Joints, LinkError>;
+}
+
+/// A self-clocked ideal robot: [`IdealRobot`] paced at 1 kHz by an absolute-deadline
+/// ticker. For dry runs (no robot) and loop-timing benchmarks.
+pub struct LoopbackLink {
+    ticker: Ticker,
+    pub robot: IdealRobot,
+    pub lateness: Histogram,
+}
+
+impl LoopbackLink {
+    pub fn new(q: Joints) -> Self {
+        LoopbackLink {
+            ticker: Ticker::new(Duration::from_millis(1)),
+            robot: IdealRobot::new(q),
+            lateness: Histogram::default(),
+        }
+    }
+}
+
+impl RobotLink for LoopbackLink {
+    fn recv(&mut self) -> Result<RobotInput, LinkError> {
+        let late = self.ticker.wait();
+        self.lateness.add(late);
+        self.robot.recv()
+    }
+    fn send(&mut self, id: u64, dq_c: &Joints) -> Result<(), LinkError> {
+        self.robot.send(id, dq_c)
+    }
+    fn finish(&mut self) -> Result<(), LinkError> {
+        Ok(())
+    }
+    fn restore(&mut self) -> Result<Joints, LinkError> {
+        self.robot.restore()
+    }
+}
+
+/// A robot that never sleeps and tracks its commands perfectly: for tests, replays and
+/// compute benchmarks. `f_ext` is whatever the caller sets before the next `recv`.
+#[derive(Clone, Debug)]
+pub struct IdealRobot {
+    pub q: Joints,
+    pub dq: Joints,
+    pub ddq: Joints,
+    pub message_id: u64,
+    pub f_ext: [f64; 6],
+}
+
+impl IdealRobot {
+    pub fn new(q: Joints) -> Self {
+        IdealRobot {
+            q,
+            dq: [0.0; 7],
+            ddq: [0.0; 7],
+            message_id: 0,
+            f_ext: [0.0; 6],
+        }
+    }
+}
+
+impl RobotLink for IdealRobot {
+    fn recv(&mut self) -> Result<RobotInput, LinkError> {
+        self.message_id += 1;
+        Ok(RobotInput {
+            message_id: self.message_id,
+            q: self.q,
+            dq_d: self.dq,
+            ddq_d: self.ddq,
+            f_ext: self.f_ext,
+            robot_mode: 2,
+            robot_error: false,
+        })
+    }
+    fn send(&mut self, _id: u64, dq_c: &Joints) -> Result<(), LinkError> {
+        for i in 0..7 {
+            self.q[i] += dq_c[i] * 0.001;
+            self.ddq[i] = (dq_c[i] - self.dq[i]) / 0.001;
+        }
+        self.dq = *dq_c;
+        Ok(())
+    }
+    fn finish(&mut self) -> Result<(), LinkError> {
+        Ok(())
+    }
+    fn restore(&mut self) -> Result<Joints, LinkError> {
+        Ok(self.dq)
+    }
+}
