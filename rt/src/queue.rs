@@ -96,6 +96,7 @@ struct RingShared<T, const N: usize> {
 
 // SAFETY: per-slot seqlocks; one producer (RingTx is not Clone), one consumer.
 unsafe impl<T: Copy + Send, const N: usize> Sync for RingShared<T, N> {}
+// SAFETY: the slots hold plain `T: Copy + Send` values; moving the ring moves only them.
 unsafe impl<T: Copy + Send, const N: usize> Send for RingShared<T, N> {}
 
 pub struct RingTx<T: Copy, const N: usize> {

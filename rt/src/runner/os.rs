@@ -50,7 +50,7 @@ fn prefault(bytes: usize) {
 pub fn setup_current_thread(s: &RtSettings) -> RtGrant {
     let mut g = RtGrant::default();
     if s.mlock {
-        // SAFETY: plain syscall.
+        // SAFETY: mlockall takes only flags and touches no memory of ours.
         let r = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
         g.mlocked = r == 0;
         if r != 0 {
@@ -70,7 +70,8 @@ pub fn setup_current_thread(s: &RtSettings) -> RtGrant {
     let param = libc::sched_param {
         sched_priority: s.priority,
     };
-    // SAFETY: pthread_self is always valid for the calling thread.
+    // SAFETY: pthread_self is always valid for the calling thread, and `param` outlives
+    // the call that reads it.
     let r = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
     g.fifo = r == 0;
     g.fifo_errno = r;
