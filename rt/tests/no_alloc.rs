@@ -12,9 +12,9 @@ use common::start_in_cage;
 use dgui_rt::executive::{ExecConfig, Executive, RobotInput};
 use dgui_rt::health::Health;
 use dgui_rt::intent::{Action, Intent};
-use dgui_rt::runner::{loop_once, queues, HostQueues, IdealRobot, LoopStats, RobotLink};
+use dgui_rt::runner::{loop_once, queues, HostQueues, IdealRobot, LoopStats, RobotLink, Ticker};
 use dgui_rt::settings::{Boost, Settings};
-use dgui_rt::time::Instant;
+use dgui_rt::time::{Duration, Instant};
 
 struct Counting;
 
@@ -178,4 +178,15 @@ fn rt_loop_body_never_allocates_with_queues_telemetry_and_recording() {
         exec.mode(),
         link.dq
     );
+}
+
+#[test]
+fn rt_ticker_wait_never_allocates() {
+    let mut t = Ticker::new(Duration::from_micros(200));
+    let (_, n) = counted(|| {
+        for _ in 0..50 {
+            t.wait();
+        }
+    });
+    assert_eq!(n, 0, "Ticker::wait allocated {n} times");
 }
