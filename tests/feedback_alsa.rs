@@ -99,3 +99,45 @@ fn a_missing_device_leaves_the_cue_silent_and_is_retried_later() {
     let mut ok = AlsaSound::new("null", 16_000, 0.5);
     assert_eq!(ok.play(&cue, &|| false), Outcome::Heard);
 }
+
+/// A box without a sound card must not get raw `ALSA lib …` lines on stderr: alsa-lib's
+/// own messages are swallowed (and counted) while the open still fails with a clear error.
+/// The child process holds only this open, so its stderr is alsa-lib's alone.
+#[test]
+fn alsa_lib_messages_are_silenced_in_favour_of_dgui_errors() {
+    if std::env::var_os("DGUI_ALSA_CHILD").is_some() {
+        let before =
+            dgui::feedback::alsa::ALSA_LIB_MESSAGES.load(std::sync::atomic::Ordering::Relaxed);
+        let e = AlsaPcm::open("hw:97", 16_000)
+            .err()
+            .expect("no card 97 here");
+        assert_eq!(e.stage, Stage::Open);
+        let after =
+            dgui::feedback::alsa::ALSA_LIB_MESSAGES.load(std::sync::atomic::Ordering::Relaxed);
+        println!("\nswallowed {}", after - before);
+        return;
+    }
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "alsa_lib_messages_are_silenced_in_favour_of_dgui_errors",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env("DGUI_ALSA_CHILD", "1")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "child failed:\n{stdout}\n{stderr}");
+    assert!(!stderr.contains("ALSA lib"), "alsa-lib printed:\n{stderr}");
+    let n: u64 = stdout
+        .lines()
+        .find_map(|l| l.split("swallowed ").nth(1))
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or_else(|| panic!("child reports its count:\n{stdout}\n{stderr}"));
+    assert!(
+        n > 0,
+        "alsa-lib said nothing to swallow: the handler was not exercised"
+    );
+}

@@ -101,3 +101,86 @@ fn inspect_finds_the_rendered_plate_and_the_button_under_the_gaze() {
     ]);
     assert!(!ok && err.contains("bad.csv:1: header:"), "{err}");
 }
+
+/// The file a caregiver knows is `dgui.toml`: every layout tool takes it and uses the
+/// service's layout, calibration and profile, exactly as the running service would.
+#[test]
+fn layout_tools_accept_the_service_config() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let service = root.join("config/dgui.toml");
+    let dir = std::env::temp_dir().join(format!("dgui-vision-cli-svc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let frame = dir.join("frame.png");
+    let (ok, out, err) = dgui(&[
+        "render-test-frame",
+        "--config",
+        service.to_str().unwrap(),
+        "--out",
+        frame.to_str().unwrap(),
+    ]);
+    assert!(ok, "render-test-frame refused dgui.toml: {err}");
+    assert!(!err.contains("unknown key"), "{err}");
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(!r["buttons_in_view"].as_array().unwrap().is_empty());
+    let (ok, out, err) = dgui(&[
+        "inspect",
+        "--config",
+        service.to_str().unwrap(),
+        "--image",
+        frame.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(ok, "inspect refused dgui.toml: {err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(!j["markers"].as_array().unwrap().is_empty(), "{out}");
+    let sheet = dir.join("sheet.svg");
+    let (ok, _, err) = dgui(&[
+        "print-layout",
+        "--config",
+        service.to_str().unwrap(),
+        "--out",
+        sheet.to_str().unwrap(),
+    ]);
+    assert!(ok, "print-layout refused dgui.toml: {err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `dgui inspect --json | head` closes stdout early: the program ends as a Unix filter
+/// does (SIGPIPE), not with a panic about a broken pipe.
+#[test]
+fn a_closed_stdout_ends_the_program_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let cfg = root.join("config/layouts/default.toml");
+    let dir = std::env::temp_dir().join(format!("dgui-vision-cli-pipe-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let frame = dir.join("frame.png");
+    let (ok, _, err) = dgui(&[
+        "render-test-frame",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        frame.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dgui"))
+        .args(["inspect", "--config", cfg.to_str().unwrap()])
+        .args(["--image", frame.to_str().unwrap(), "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes away before the first byte is written.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(!stderr.contains("Broken pipe"), "{stderr}");
+    assert!(
+        out.status.success() || out.status.signal() == Some(libc::SIGPIPE),
+        "{:?}: {stderr}",
+        out.status
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

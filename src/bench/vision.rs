@@ -15,7 +15,6 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::json;
 
-use crate::interface::VisionConfig;
 use crate::render::art::{marker_texture, InterfaceArt, Placed};
 use crate::render::scene::{Background, Plane, RenderOpts, Renderer};
 use crate::render::synth::{facing_user, Stage};
@@ -127,7 +126,7 @@ fn corner_errors(f: &Frame, d: &Detections, errs: &mut Vec<f64>) -> (usize, usiz
 
 pub fn main(a: Args) -> Result<ExitCode> {
     let path = a.config.clone().unwrap_or_else(default_layout);
-    let cfg = VisionConfig::load(&path).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let cfg = crate::exec::vision_input::load(&path)?;
     let cam = cfg.camera.clone();
     let art = InterfaceArt::new(&cfg.interface)?;
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed);

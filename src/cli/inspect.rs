@@ -59,7 +59,7 @@ fn pose_json(p: &Isometry3<f64>) -> Value {
 }
 
 pub fn main(a: Args) -> Result<ExitCode> {
-    let cfg = VisionConfig::load(&a.config).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let cfg = crate::exec::vision_input::load(&a.config)?;
     let image = imgcodecs::imread(&a.image, imgcodecs::IMREAD_COLOR)
         .with_context(|| format!("reading {}", a.image.display()))?;
     if image.empty() {

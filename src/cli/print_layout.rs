@@ -6,10 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{anyhow, bail, ensure, Context, Result};
+use anyhow::{bail, ensure, Context, Result};
 use serde_json::json;
 
-use crate::interface::VisionConfig;
 use crate::print::sheet::{groups, GroupFilter, Paper, Sheet};
 use crate::print::{pack, pdf, png, raster, svg};
 
@@ -40,8 +39,7 @@ enum Format {
 
 /// The sheet for a layout file: every selected group placed on pages of `paper`.
 pub fn build(config: &Path, paper: Paper, filter: GroupFilter) -> Result<Sheet> {
-    let cfg = VisionConfig::load(config)
-        .map_err(|e| anyhow!("{e}"))
+    let cfg = crate::exec::vision_input::load(config)
         .with_context(|| format!("cannot load layout {}", config.display()))?;
     let all =
         groups(&cfg.interface).with_context(|| format!("cannot lay out {}", config.display()))?;

@@ -12,7 +12,6 @@ use opencv::core::Vector;
 use opencv::imgcodecs;
 use serde_json::json;
 
-use crate::interface::VisionConfig;
 use crate::render::art::{InterfaceArt, Placed};
 use crate::render::scene::{Background, RenderOpts, Renderer};
 use crate::render::synth::Stage;
@@ -48,7 +47,7 @@ pub struct Args {
 }
 
 pub fn main(a: Args) -> Result<ExitCode> {
-    let cfg = VisionConfig::load(&a.config).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let cfg = crate::exec::vision_input::load(&a.config)?;
     let art = InterfaceArt::new(&cfg.interface)?;
     let stage = match a.view {
         View::Plate => Stage::looking_at_plate(),

@@ -10,3 +10,4 @@ pub mod macro_player;
 pub mod telemetry_hook;
 pub mod user_side;
 pub mod vision_hook;
+pub mod vision_input;

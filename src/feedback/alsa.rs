@@ -65,6 +65,32 @@ pub struct AlsaPcm {
     underruns: u64,
 }
 
+/// Lines alsa-lib wanted to print and dgui swallowed (they say the same as the `AlsaError`
+/// that dgui logs itself, once per failure streak).
+pub static ALSA_LIB_MESSAGES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// alsa-lib writes `ALSA lib pcm.c:…` lines straight to stderr on a machine without a sound
+/// card, bypassing the journal's priorities and repeating on every reopen. A thread-local
+/// handler (`snd_lib_error_set_local`, non-variadic, unlike the global one) only counts
+/// them; the error itself still reaches dgui as the open's return code.
+fn quiet_alsa_lib() {
+    unsafe extern "C" fn count(
+        _file: *const std::os::raw::c_char,
+        _line: std::os::raw::c_int,
+        _func: *const std::os::raw::c_char,
+        _err: std::os::raw::c_int,
+        _fmt: *const std::os::raw::c_char,
+        _args: *mut alsa_sys::__va_list_tag,
+    ) {
+        ALSA_LIB_MESSAGES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+    // SAFETY: installs a handler for this thread only; `count` matches
+    // snd_local_error_handler_t and touches nothing but an atomic.
+    unsafe {
+        alsa_sys::snd_lib_error_set_local(Some(count));
+    }
+}
+
 impl AlsaPcm {
     /// Opens `device` for playback at (near) `rate` Hz; `rate()` tells what was granted.
     pub fn open(device: &str, rate: u32) -> Result<Self, AlsaError> {
@@ -80,6 +106,7 @@ impl AlsaPcm {
                 errno: 0,
             });
         }
+        quiet_alsa_lib();
         // Non-blocking: a busy hw device would otherwise block the open until it is free.
         let pcm = PCM::new(device, Direction::Playback, true).map_err(|e| err(Stage::Open, e))?;
         let (rate, period) = {
