@@ -278,3 +278,85 @@ fn the_socket_belongs_to_the_configured_group() {
     assert_eq!(meta.mode() & 0o777, 0o660);
     assert_eq!(status.code(), Some(0));
 }
+
+/// A caregiver must always be able to stop the arm: 200 local connections that send
+/// nothing (or half a request) neither lock out `dgui ctl disarm` nor delay it past the
+/// time a person would notice.
+#[test]
+fn two_hundred_idle_clients_do_not_lock_out_a_disarm() {
+    let (_dir, _sd, svc) = start("ctl-flood");
+    assert_eq!(json(&svc.ctl("arm"))["mode"], "armed");
+    let mut idle: Vec<UnixStream> = (0..200)
+        .map(|_| UnixStream::connect(&svc.control).expect("connect never refused"))
+        .collect();
+    // Some of them start a request and never finish it.
+    for s in idle.iter_mut().step_by(3) {
+        s.write_all(b"arm").unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let t0 = std::time::Instant::now();
+    let out = Command::new(DGUI)
+        .args(["ctl", "--socket"])
+        .arg(&svc.control)
+        .arg("disarm")
+        .output()
+        .unwrap();
+    let took = t0.elapsed();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json(&stdout);
+    assert_eq!(
+        (r["mode_before"].as_str(), r["mode"].as_str()),
+        (Some("armed"), Some("disarmed"))
+    );
+    eprintln!("disarm answered in {took:?} with 200 idle clients open");
+    // A lock-out shows as the 30 s idle timeout or a refused connect; a loaded 2-core VM
+    // may add scheduling delay to the process start, not seconds.
+    assert!(took < Duration::from_secs(3), "disarm took {took:?}");
+    // The oldest idle ones were closed to make room; the service says so once in a while.
+    let mut closed = 0;
+    for s in idle.iter_mut() {
+        s.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+        let mut b = [0u8; 1];
+        // EOF, or a reset for those whose half request the service never read.
+        match std::io::Read::read(s, &mut b) {
+            Ok(0) => closed += 1,
+            Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => closed += 1,
+            _ => {}
+        }
+    }
+    assert!(closed >= 200 - 32, "only {closed} idle clients were closed");
+    drop(idle);
+    stop(svc);
+}
+
+/// `dgui ctl` says what actually went wrong, not a raw errno.
+#[test]
+fn ctl_errors_say_what_happened() {
+    let out = Command::new(DGUI)
+        .args(["ctl", "--socket", "/tmp/dgui-no-such-socket", "disarm"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("the service is not running"), "{err}");
+    // A socket file nobody listens on (left by a crash).
+    let dir = std::env::temp_dir().join(format!("dgui-ctl-stale-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("control");
+    drop(std::os::unix::net::UnixListener::bind(&path).unwrap());
+    let out = Command::new(DGUI)
+        .args(["ctl", "--socket"])
+        .arg(&path)
+        .arg("status")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no service listens on it"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

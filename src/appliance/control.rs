@@ -14,7 +14,7 @@ use std::time::Duration;
 use dgui_rt::health::Health;
 use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
 use tokio::net::{UnixListener, UnixStream};
-use tokio::sync::{watch, Semaphore};
+use tokio::sync::watch;
 
 use super::snapshot::{Snapshot, StatusReply};
 use crate::config::ControlConfig;
@@ -24,10 +24,49 @@ use dgui_wire::control::{self as proto, Request};
 
 /// How long a command reply waits for the executive's mode to change.
 const MODE_WAIT: Duration = Duration::from_millis(300);
-/// Simultaneous clients; more wait in the accept queue.
-const MAX_CLIENTS: usize = 8;
-/// A client that sends nothing for this long is dropped.
+/// Connections kept open at once. A new one is never refused or kept waiting for a slot:
+/// past the cap the longest-idle client is closed instead, so idle or hostile local
+/// processes cannot lock the caregiver out (`dgui ctl disarm` must always get through).
+pub const MAX_CLIENTS: usize = 32;
+/// A client that sends nothing between requests for this long is closed.
 const IDLE: Duration = Duration::from_secs(30);
+/// A started but unfinished request line must be completed within this long: a real client
+/// writes its whole line at once.
+const INCOMPLETE: Duration = Duration::from_secs(2);
+
+/// One connection as the accept loop sees it: closed by aborting its task.
+struct ClientSlot {
+    task: tokio::task::JoinHandle<()>,
+    /// True while a request is being answered; such a client is closed last.
+    busy: Arc<std::sync::atomic::AtomicBool>,
+}
+
+/// The open connections, oldest first. Only the accept loop touches it.
+#[derive(Default)]
+struct Clients(std::collections::VecDeque<ClientSlot>);
+
+impl Clients {
+    /// Makes room for one more: forgets finished tasks, then closes the oldest idle client
+    /// (or, if every one is mid-request, the oldest) while at the cap. Returns how many it
+    /// closed.
+    fn make_room(&mut self) -> usize {
+        use std::sync::atomic::Ordering;
+        self.0.retain(|c| !c.task.is_finished());
+        let mut closed = 0;
+        while self.0.len() >= MAX_CLIENTS {
+            let i = self
+                .0
+                .iter()
+                .position(|c| !c.busy.load(Ordering::Acquire))
+                .unwrap_or(0);
+            if let Some(c) = self.0.remove(i) {
+                c.task.abort();
+                closed += 1;
+            }
+        }
+        closed
+    }
+}
 
 #[derive(Clone)]
 pub struct ControlState {
@@ -118,7 +157,8 @@ impl ControlServer {
                 return;
             }
         };
-        let slots = Arc::new(Semaphore::new(MAX_CLIENTS));
+        let mut clients = Clients::default();
+        let mut evicted = 0u64;
         loop {
             tokio::select! {
                 r = shutdown.changed() => {
@@ -128,13 +168,19 @@ impl ControlServer {
                 }
                 acc = listener.accept() => match acc {
                     Ok((stream, _)) => {
-                        let Ok(permit) = slots.clone().acquire_owned().await else { break };
-                        let st = state.clone();
-                        let sd = shutdown.clone();
-                        tokio::spawn(async move {
-                            client(stream, st, sd).await;
-                            drop(permit);
-                        });
+                        let n = clients.make_room();
+                        if n > 0 {
+                            evicted += n as u64;
+                            // Power-of-two reporting: a flood logs a handful of lines.
+                            if evicted.is_power_of_two() {
+                                tracing::warn!(
+                                    "control socket: {evicted} idle connection(s) closed so far to let new clients in ({MAX_CLIENTS} open at most)"
+                                );
+                            }
+                        }
+                        let busy = Arc::new(std::sync::atomic::AtomicBool::new(false));
+                        let task = tokio::spawn(client(stream, state.clone(), shutdown.clone(), busy.clone()));
+                        clients.0.push_back(ClientSlot { task, busy });
                     }
                     Err(e) => {
                         tracing::warn!("control socket accept: {e}");
@@ -157,7 +203,13 @@ fn chown_group(path: &Path, gid: libc::gid_t) -> io::Result<()> {
     }
 }
 
-async fn client(stream: UnixStream, state: ControlState, mut shutdown: watch::Receiver<bool>) {
+async fn client(
+    stream: UnixStream,
+    state: ControlState,
+    mut shutdown: watch::Receiver<bool>,
+    busy: Arc<std::sync::atomic::AtomicBool>,
+) {
+    use std::sync::atomic::Ordering;
     let who = match stream.peer_cred() {
         Ok(c) => format!("uid {} pid {}", c.uid(), c.pid().unwrap_or(0)),
         Err(_) => "unknown peer".to_string(),
@@ -167,10 +219,21 @@ async fn client(stream: UnixStream, state: ControlState, mut shutdown: watch::Re
     let mut line = String::new();
     loop {
         line.clear();
+        // Wait for the first byte of a request (idle between requests is fine), then give
+        // the rest of the line only a short time.
+        let first = tokio::select! {
+            _ = shutdown.changed() => return,
+            b = tokio::time::timeout(IDLE, rd.fill_buf()) => b,
+        };
+        match first {
+            Err(_) | Ok(Err(_)) => return,
+            Ok(Ok([])) => return,
+            Ok(Ok(_)) => {}
+        }
         let mut limited = (&mut rd).take(proto::MAX_LINE as u64 + 1);
         let next = tokio::select! {
             _ = shutdown.changed() => return,
-            n = tokio::time::timeout(IDLE, limited.read_line(&mut line)) => n,
+            n = tokio::time::timeout(INCOMPLETE, limited.read_line(&mut line)) => n,
         };
         // A garbled or oversized request closes the connection after its error reply.
         let (reply, close) = match next {
@@ -180,9 +243,15 @@ async fn client(stream: UnixStream, state: ControlState, mut shutdown: watch::Re
                 proto::error_reply(&format!("request longer than {} bytes", proto::MAX_LINE)),
                 true,
             ),
-            Ok(Ok(_)) => (answer(&line, &state, &who).await, false),
+            Ok(Ok(_)) => {
+                busy.store(true, Ordering::Release);
+                let r = answer(&line, &state, &who).await;
+                (r, false)
+            }
         };
-        if wr.write_all(format!("{reply}\n").as_bytes()).await.is_err() || close {
+        let sent = wr.write_all(format!("{reply}\n").as_bytes()).await;
+        busy.store(false, Ordering::Release);
+        if sent.is_err() || close {
             return;
         }
     }

@@ -49,10 +49,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     let reply = match request(&socket, &line) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!(
-                "dgui ctl: {}: {e} (is the service running? are you in its group?)",
-                socket.display()
-            );
+            eprintln!("dgui ctl: {}", explain(&socket, &e));
             return Ok(ExitCode::from(3));
         }
     };
@@ -90,19 +87,52 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     })
 }
 
+/// Where a request to the service failed: the caregiver needs to know which.
+#[derive(Debug)]
+pub enum RequestError {
+    Connect(std::io::Error),
+    Send(std::io::Error),
+    Reply(std::io::Error),
+    /// The service closed the connection without answering.
+    NoReply,
+}
+
 /// One request line, one reply line.
-pub fn request(socket: &std::path::Path, line: &str) -> std::io::Result<String> {
-    let mut s = UnixStream::connect(socket)?;
-    s.set_read_timeout(Some(Duration::from_secs(5)))?;
-    s.set_write_timeout(Some(Duration::from_secs(5)))?;
-    s.write_all(format!("{line}\n").as_bytes())?;
+pub fn request(socket: &std::path::Path, line: &str) -> Result<String, RequestError> {
+    let mut s = UnixStream::connect(socket).map_err(RequestError::Connect)?;
+    let timeouts = s
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .and_then(|_| s.set_write_timeout(Some(Duration::from_secs(5))));
+    timeouts.map_err(RequestError::Connect)?;
+    s.write_all(format!("{line}\n").as_bytes())
+        .map_err(RequestError::Send)?;
     let mut reply = String::new();
-    BufReader::new(&s).read_line(&mut reply)?;
+    BufReader::new(&s)
+        .read_line(&mut reply)
+        .map_err(RequestError::Reply)?;
     if reply.is_empty() {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::UnexpectedEof,
-            "no reply",
-        ));
+        return Err(RequestError::NoReply);
     }
     Ok(reply.trim_end().to_string())
+}
+
+/// What actually happened, in words a caregiver can act on.
+pub fn explain(socket: &std::path::Path, e: &RequestError) -> String {
+    use std::io::ErrorKind as K;
+    let p = socket.display();
+    match e {
+        RequestError::Connect(e) => match e.kind() {
+            K::NotFound => format!("no control socket at {p}: the service is not running (or its [control] socket is elsewhere: --config)"),
+            K::ConnectionRefused => format!("{p} exists but no service listens on it: the service is not running (a socket left by a crash)"),
+            K::PermissionDenied => format!("permission denied on {p}: you are not in the service's group ([control] group)"),
+            K::WouldBlock => format!("the service is not accepting connections on {p} (its queue of new connections is full: it is overloaded or hung)"),
+            _ => format!("cannot connect to {p}: {e}"),
+        },
+        RequestError::Send(e) => format!("connected to {p}, but the request could not be sent: {e}"),
+        RequestError::Reply(e) if matches!(e.kind(), K::WouldBlock | K::TimedOut) => {
+            format!("connected to {p}, but the service did not answer within 5 s (is it hung?)")
+        }
+        RequestError::Reply(e) => format!("connected to {p}, but the reply was lost: {e}"),
+        RequestError::NoReply => format!("the service on {p} closed the connection without answering"),
+    }
 }
