@@ -30,6 +30,8 @@ case "$cmd" in
     python3 tools/check-layers.py src
     echo "== tests"
     cargo test --workspace --no-fail-fast
+    echo "== fuzz: every target for a bounded time (when a nightly toolchain is present)"
+    bash fuzz/run-bounded.sh 15
     ;;
   *)
     echo "usage: ./run.sh sim [options] | ./run.sh test" >&2

@@ -11,7 +11,12 @@ fuzz_target!(|data: &[u8]| {
     let mut c = datagram::DatagramCounters::default();
     c.record(&r);
     assert_eq!(c.accepted_total() + c.rejected_total(), 1);
-    if let Ok(datagram::Datagram::Gaze { gp: Some([x, y]), valid, .. }) = r {
+    if let Ok(datagram::Datagram::Gaze {
+        gp: Some([x, y]),
+        valid,
+        ..
+    }) = r
+    {
         assert!(valid && (0.0..=1.0).contains(&x) && (0.0..=1.0).contains(&y));
     }
 });

@@ -7,7 +7,9 @@ use dgui_wire::mpegts;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&k, rest)) = data.split_first() else { return };
+    let Some((&k, rest)) = data.split_first() else {
+        return;
+    };
     let size = 188 * (1 + usize::from(k % 7));
     let mut d = mpegts::TsDemuxer::new();
     let mut out = Vec::new();

@@ -62,10 +62,27 @@ fn name_arg(word: &str, rest: &str) -> Result<String, String> {
     Ok(rest.to_string())
 }
 
+/// Shown form of untrusted text: at most 32 characters, escaped.
+fn shown(word: &str) -> String {
+    word.chars().take(32).flat_map(char::escape_default).collect()
+}
+
 pub fn parse_request(line: &str) -> Result<Request, String> {
-    let line = line.trim();
-    let (word, rest) = match line.split_once(char::is_whitespace) {
-        Some((w, r)) => (w, r.trim()),
+    // ASCII only, so no Unicode space or look-alike letter (`arm\u{2028}`, a Cyrillic `а`)
+    // can smuggle a command past a reader of the log; only a trailing CR/LF is forgiven.
+    let line = line.trim_end_matches(['\n', '\r']);
+    if let Some(c) = line
+        .chars()
+        .find(|c| !(c.is_ascii_graphic() || *c == ' ' || *c == '\t'))
+    {
+        return Err(format!(
+            "requests are printable ASCII; found {}",
+            c.escape_unicode()
+        ));
+    }
+    let line = line.trim_matches([' ', '\t']);
+    let (word, rest) = match line.split_once([' ', '\t']) {
+        Some((w, r)) => (w, r.trim_matches([' ', '\t'])),
         None => (line, ""),
     };
     if word == "debug" {
@@ -84,6 +101,11 @@ pub fn parse_request(line: &str) -> Result<Request, String> {
     if let Some(h) = host {
         return Ok(Request::Host(h));
     }
+    let known = COMMANDS.iter().any(|(n, _)| *n == word)
+        || matches!(word, "status" | "macro-point" | "macro-save" | "macro-cancel");
+    if !known {
+        return Err(format!("unknown command '{}' ({HELP})", shown(word)));
+    }
     if !rest.is_empty() {
         return Err(format!("'{word}' takes no arguments"));
     }
@@ -101,14 +123,7 @@ pub fn parse_request(line: &str) -> Result<Request, String> {
             name,
             action: *action,
         })
-        .ok_or_else(|| {
-            let shown: String = word
-                .chars()
-                .take(32)
-                .flat_map(char::escape_default)
-                .collect();
-            format!("unknown command '{shown}' ({HELP})")
-        })
+        .ok_or_else(|| format!("unknown command '{}' ({HELP})", shown(word)))
 }
 
 #[derive(Serialize)]
@@ -195,7 +210,27 @@ mod tests {
         assert!(parse_request("arm now").is_err());
         assert!(parse_request("debug").is_err());
         let e = parse_request("fire\x1b[2J").unwrap_err();
-        assert!(e.contains("unknown command") && !e.contains('\x1b'), "{e}");
+        assert!(e.contains("printable ASCII") && !e.contains('\x1b'), "{e}");
+        let e = parse_request("fire[2J").unwrap_err();
+        assert!(e.contains("unknown command 'fire[2J'"), "{e}");
         assert!(parse_request("").is_err());
+    }
+
+    #[test]
+    fn only_ascii_requests_are_read() {
+        for bad in ["arm\u{2028}", "\u{2003}arm", "\u{430}rm", "arm\u{a0}", "ar\0m"] {
+            let e = parse_request(bad).unwrap_err();
+            assert!(e.contains("printable ASCII"), "{bad:?}: {e}");
+        }
+        assert!(parse_request("arm\r\n").is_ok());
+        assert!(parse_request("\tdisarm\t").is_ok());
+    }
+
+    #[test]
+    fn an_unknown_command_is_named_as_unknown_whatever_follows_it() {
+        let e = parse_request("rm -rf /").unwrap_err();
+        assert!(e.starts_with("unknown command 'rm'"), "{e}");
+        let e = parse_request("status please").unwrap_err();
+        assert_eq!(e, "'status' takes no arguments");
     }
 }
