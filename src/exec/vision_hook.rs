@@ -6,19 +6,19 @@ use std::net::ToSocketAddrs;
 use std::time::Duration;
 
 use anyhow::Context;
-use dgui_rt::intent::{Action, Intent};
-use dgui_rt::mode::Mode;
+use dgui_rt::intent::Intent;
 use dgui_rt::queue::Tx;
 use dgui_rt::runner::monotonic_now;
 use dgui_rt::settings::Settings;
 use tokio::task::JoinHandle;
 
 use super::user_side::{vision_config_for, UserSide};
+use super::vision_side::Unhandled;
 use crate::appliance::config::{Config, VideoTransport};
 use crate::appliance::service_hook::{HookContext, ServiceHook};
-use crate::feedback::{ActivationKind, Cue, CueTx};
+use crate::feedback::CueTx;
 use crate::gaze::tobii::{TobiiConfig, TobiiGlasses, VideoTransport as TobiiVideo};
-use crate::gaze::{GazeEvent, GazeSource, LinkStatus, Next, Stream};
+use crate::gaze::{GazeSource, LinkStatus, Next, Stream};
 use crate::interface::user::UserProfile;
 use crate::interface::{Profile, VisionConfig};
 use crate::vision::detect::DetectorOptions;
@@ -116,13 +116,11 @@ fn run(
     let mut vision = Vision::new(&vc, DetectorOptions::default())?;
     let requests = ctx.host.take_receiver();
     // Discrete actions may wait for an external switch after the look (Midas touch).
-    let mut confirm = crate::confirm::Confirm::from_config(&ctx.config.confirm)?;
+    let confirm = crate::confirm::Confirm::from_config(&ctx.config.confirm)?;
     let vh = ctx.vision.clone();
-    let mut seq = 0u32;
+    let mut side = super::vision_side::VisionSide::new(confirm, cues);
     let mut glasses: Option<TobiiGlasses> = None;
     let mut warned = false;
-    let mut dropped_reported = 0;
-    let mut user_moving = false;
     while !*ctx.shutdown.borrow() {
         vh.beat();
         if let Some(rx) = &requests {
@@ -143,19 +141,13 @@ fn run(
                 let _ = reply.send(answer);
             }
         }
-        // A latch may only carry on while the executive lets the arm move.
-        vision
-            .pipeline
-            .set_motion_allowed(ctx.health.mode() == Mode::Armed);
-        let (send, msg) = users.poll(&ctx.health, user_moving, monotonic_now());
-        if let Some(a) = send {
-            if let Err(e) = ctx.commands.send(a) {
-                tracing::warn!("macro step {a:?} not delivered: {}", e.message());
-            }
-        }
-        if let Some(m) = msg {
-            tracing::info!("{m}");
-        }
+        side.poll(
+            &mut vision,
+            &mut users,
+            &ctx.health,
+            ctx.commands.as_ref(),
+            monotonic_now(),
+        );
         let Some(g) = glasses.as_mut() else {
             match TobiiGlasses::connect(&tcfg) {
                 Ok(g) => {
@@ -178,61 +170,12 @@ fn run(
             continue;
         };
         match g.next_event(Duration::from_millis(100)) {
-            Next::Event(GazeEvent::Frame { t, image, .. }) => match vision.on_image(t, &image) {
-                Ok(d) => vh.set_markers_in_view(d.markers.len() as u32),
-                Err(e) => tracing::warn!("vision: frame dropped: {e:#}"),
-            },
-            Next::Event(GazeEvent::Gaze(s)) => {
-                let out = vision.on_gaze(s.t, if s.valid { s.gp } else { None });
-                seq = seq.wrapping_add(1);
-                let mut i = out.intent;
-                let chosen = i.action;
-                if let Some(c) = confirm.as_mut() {
-                    let passed = c.filter(i.action, s.t).filter(|a| *a != Action::None);
-                    let released = passed.is_none().then(|| c.poll(s.t)).flatten();
-                    if chosen != Action::None && passed.is_none() {
-                        let _ = cues.send(Cue::ConfirmPending);
-                    }
-                    if released.is_some() {
-                        let _ = cues.send(Cue::Confirmed);
-                    }
-                    i.action = passed.or(released).unwrap_or(Action::None);
-                }
-                // Off the RT thread, never blocking: a full cue queue drops and counts.
-                if chosen != Action::None {
-                    if let Some(b) = out.hit {
-                        let _ = cues.send(Cue::Activation {
-                            button: b,
-                            kind: ActivationKind::Discrete,
-                        });
-                    }
-                }
-                if !user_moving && i.v != [0.0; 3] {
-                    if let Some(b) = out.hit {
-                        let _ = cues.send(Cue::Activation {
-                            button: b,
-                            kind: ActivationKind::ContinuousStart,
-                        });
-                    }
-                }
-                user_moving = i.v != [0.0; 3];
-                if i.action != Action::None {
-                    if let Some(m) = users.on_action(i.action) {
-                        tracing::info!("{m}");
-                    }
-                }
-                i.seq = seq;
-                i.stamp = s.t;
-                intents.push(i);
-                let d = intents.dropped();
-                if d > dropped_reported && d.is_power_of_two() {
-                    tracing::warn!(
-                        "intent queue full: {d} intents dropped so far (RT loop not draining?)"
-                    );
-                }
-                dropped_reported = d;
-            }
-            Next::Event(GazeEvent::Link { stream, status }) => {
+            Next::Event(e) => {
+                let Some(Unhandled::Link { stream, status }) =
+                    side.on_event(e, &mut vision, &mut users, &mut intents, &vh)
+                else {
+                    continue;
+                };
                 let up = status == LinkStatus::Up;
                 if stream == Stream::Gaze {
                     vh.set_glasses_link(up);

@@ -1,20 +1,40 @@
 //! `dgui sim`: a closed-loop simulated YCB Block Pick-and-Place session — simulated Panda
 //! and glasses on loopback, the controller as `dgui run` starts it, a synthetic user
-//! looking at the printed interface. Runs in real time.
+//! looking at the printed interface. Runs in real time, or with `--clock virtual` in
+//! lockstep on a simulated clock (see `ycb::virtual_session`).
 
 use std::net::IpAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::{Parser, ValueEnum};
 
 use super::ycb::params::UserParams;
 use super::ycb::report;
 use super::ycb::session::{run_session, SessionOptions};
+use super::ycb::virtual_session::{print_stages, run_virtual};
+
+/// How time passes in a simulated session.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Default, ValueEnum)]
+pub enum Clock {
+    /// Wall clock: robot and glasses on loopback sockets, the controller's threads.
+    #[default]
+    Real,
+    /// Simulated time: the whole loop in lockstep on one thread, as fast as it computes,
+    /// deterministic for a seed.
+    Virtual,
+}
 
 #[derive(Parser, Debug, Clone)]
-#[command(about = "Simulated YCB Block Pick-and-Place session (real time, closed loop)")]
+#[command(about = "Simulated YCB Block Pick-and-Place session (closed loop; real or virtual time)")]
 pub struct Args {
+    /// real: wall clock over loopback sockets; virtual: lockstep simulated time.
+    #[arg(long, value_enum, default_value = "real")]
+    pub clock: Clock,
+    /// Virtual clock only: write the session log (the executive's record stream, as
+    /// `dgui replay` reads it) to this file.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     /// Seed of the synthetic user (noise, latency jitter, glances, drift).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -116,7 +136,20 @@ pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
         }
     };
     init_logging();
-    let r = run_session(&a.session())?;
+    let r = match a.clock {
+        Clock::Real => {
+            anyhow::ensure!(
+                a.record.is_none(),
+                "--record needs --clock virtual (real-time sessions record through dgui.toml)"
+            );
+            run_session(&a.session())?
+        }
+        Clock::Virtual => {
+            let v = run_virtual(&a.session(), a.record.as_deref())?;
+            print_stages(&v);
+            v.result
+        }
+    };
     if a.json {
         println!("{}", serde_json::to_string(&r)?);
     } else {

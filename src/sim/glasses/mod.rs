@@ -21,6 +21,7 @@
 pub mod encoder;
 pub mod offline;
 pub mod producers;
+pub mod lockstep;
 pub mod rtsp;
 mod streams;
 pub mod wire;

@@ -20,7 +20,9 @@ pub mod scripted;
 mod server;
 pub mod service;
 pub mod stats;
+pub mod view;
 pub mod world;
+pub mod lockstep;
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::sync::atomic::{AtomicBool, Ordering};

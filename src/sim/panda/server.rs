@@ -22,7 +22,7 @@ use dgui_rt::fci::gripper::{
 };
 use dgui_rt::fci::{
     self, CommandHeader, ConnectResponse, ConnectStatus, ErrorMask, ProtocolVersion, RobotCommand,
-    RobotMode, RobotState, COMMAND_PORT,
+    RobotState, COMMAND_PORT,
 };
 
 use super::arm::{Arm, ArmEvent, ArmMode};
@@ -31,7 +31,7 @@ use super::service::{
     encode_arm_events, encode_hand_done, handle_gripper_request, handle_robot_request,
 };
 use super::world::World;
-use super::{BlockPose, Shared, SimConfig};
+use super::{Shared, SimConfig};
 use crate::robot::poll;
 
 const PERIOD_NS: u64 = 1_000_000;
@@ -654,29 +654,7 @@ impl Server {
         let Ok(mut w) = self.shared.world.lock() else {
             return;
         };
-        let st = self.core.state();
-        let tcp = self.core.hand_tcp();
-        w.message_id = st.message_id;
-        w.q = st.q;
-        w.dq = st.dq;
-        w.ee = super::core::iso_from_column_major(&st.o_t_ee);
-        w.hand_tcp = tcp;
-        w.robot_mode = st.robot_mode().unwrap_or(RobotMode::Other);
-        w.errors = st.error_mask();
-        w.reflex_reason = st.reflex_mask();
-        w.external_wrench = self.core.wrench();
-        w.gripper_width = self.core.world.hand.width;
-        w.gripper_grasped = self.core.world.hand.grasped;
-        w.blocks.clear();
-        let held = self.core.world.held_block();
-        for i in 0..self.core.world.blocks.len() {
-            if let Some(pose) = self.core.world.block_pose(i, &tcp) {
-                w.blocks.push(BlockPose {
-                    pose,
-                    grasped: held == Some(i),
-                });
-            }
-        }
+        super::view::fill_from_core(&self.core, &mut w);
         w.robot_client = self
             .robot
             .as_ref()
@@ -687,7 +665,6 @@ impl Server {
             .as_ref()
             .filter(|s| s.udp_to.is_some())
             .map(|s| s.peer);
-        w.success_rate = st.control_command_success_rate;
         w.link = self.stats;
     }
 }

@@ -11,6 +11,8 @@ use serde_json::json;
 use super::params::UserParams;
 use super::report::{PAPER_PICK_S, PAPER_PLACE_S, PAPER_SCORE, PAPER_TOTAL_S};
 use super::session::{run_session, SessionOptions, SessionResult};
+use super::virtual_session::run_virtual;
+use crate::sim::ycb_cli::Clock;
 
 #[derive(Parser, Debug)]
 #[command(about = "YCB Block Pick-and-Place over seeds (simulated, real time)")]
@@ -35,6 +37,9 @@ struct Args {
     robot: IpAddr,
     #[arg(long, default_value = "127.0.0.123")]
     glasses: IpAddr,
+    /// real: wall clock over loopback; virtual: lockstep simulated time (fast, deterministic).
+    #[arg(long, value_enum, default_value = "real")]
+    clock: Clock,
 }
 
 /// Mean and sample standard deviation.
@@ -93,10 +98,18 @@ pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
         }
     };
     crate::sim::ycb_cli::init_logging();
-    eprintln!(
-        "bench ycb: {} seeds × {} blocks, real time (1 kHz FCI wall clock) — this takes a while",
-        a.seeds, a.blocks
-    );
+    if a.clock == Clock::Real {
+        eprintln!(
+            "bench ycb: {} seeds × {} blocks, real time (1 kHz FCI wall clock) — this takes a while",
+            a.seeds, a.blocks
+        );
+    } else {
+        eprintln!(
+            "bench ycb: {} seeds × {} blocks, virtual clock (lockstep simulated time)",
+            a.seeds, a.blocks
+        );
+    }
+    let (mut sim_total, mut wall_total) = (0.0, 0.0);
     let base = UserParams {
         noise_deg: a.noise_deg,
         ..UserParams::default()
@@ -128,10 +141,33 @@ pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
                 progress_stderr: true,
                 ..SessionOptions::default()
             };
-            let r = run_session(&o)?;
+            let t = std::time::Instant::now();
+            let (r, sim_s) = match a.clock {
+                Clock::Real => {
+                    let r = run_session(&o)?;
+                    let s = r.total_s;
+                    (r, s)
+                }
+                Clock::Virtual => {
+                    let v = run_virtual(&o, None)?;
+                    (v.result, v.sim_s)
+                }
+            };
+            let wall_s = t.elapsed().as_secs_f64();
+            sim_total += sim_s;
+            wall_total += wall_s;
+            eprintln!(
+                "  seed {seed}: score {}/{} in {:.1} s session time ({sim_s:.1} s simulated), wall {wall_s:.1} s, speed-up {:.1}×",
+                r.score,
+                r.max_score,
+                r.total_s,
+                sim_s / wall_s.max(1e-9)
+            );
             println!(
                 "{}",
                 json!({"bench": "ycb", "series": name, "seed": seed, "blocks": a.blocks,
+                       "clock": format!("{:?}", a.clock).to_lowercase(),
+                       "sim_s": sim_s, "wall_s": wall_s, "speedup": sim_s / wall_s.max(1e-9),
                        "noise_deg": user.noise_deg, "score": r.score, "max_score": r.max_score,
                        "total_s": r.total_s, "mean_pick_s": r.mean_pick_s,
                        "mean_place_s": r.mean_place_s, "completed": r.completed,
@@ -166,6 +202,11 @@ pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
             fmt_ms(f(&|r| r.mean_place_s), " s"),
         );
     }
+    println!(
+        "  {:?} clock: {sim_total:.1} s simulated in {wall_total:.1} s wall, speed-up {:.1}× over real time",
+        a.clock,
+        sim_total / wall_total.max(1e-9)
+    );
     println!(
         "  paper (humans, 8 blocks)          {:.2} ± {:.2} /16  {:.0} ± {:.0} s      ≈ {:.0} s        ≈ {:.0} s",
         PAPER_SCORE.0, PAPER_SCORE.1, PAPER_TOTAL_S.0, PAPER_TOTAL_S.1, PAPER_PICK_S, PAPER_PLACE_S

@@ -18,7 +18,7 @@ use super::user::{group_poses, UserShared};
 use crate::interface::{CameraModel, Interface, RigidGroup};
 use crate::sim::glasses::{FrameProducer, SimTime};
 use crate::sim::panda::world::BLOCK_SIZE;
-use crate::sim::panda::SimHandle;
+use crate::sim::panda::view::WorldView;
 use crate::vision::art::{InterfaceArt, Placed};
 use crate::vision::render::{look_at, Background, Plane, RenderOpts, Renderer, Scene, Texture};
 use crate::vision::synth::on_table;
@@ -31,7 +31,7 @@ pub struct OverlayOpts {
 }
 
 pub struct SceneCamera {
-    sim: Arc<SimHandle>,
+    sim: Arc<dyn WorldView>,
     iface: Interface,
     art: InterfaceArt,
     layout: Vec<RigidGroup>,
@@ -83,7 +83,7 @@ fn stencil_plane(s: &Stencil) -> anyhow::Result<Plane> {
 }
 
 pub struct CameraSetup {
-    pub sim: Arc<SimHandle>,
+    pub sim: Arc<dyn WorldView>,
     pub iface: Interface,
     pub cam: CameraModel,
     pub stencil: Stencil,

@@ -15,3 +15,6 @@ pub mod scoring;
 pub mod session;
 pub mod table;
 pub mod user;
+pub mod virtual_gripper;
+pub mod virtual_link;
+pub mod virtual_session;

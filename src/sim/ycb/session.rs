@@ -131,20 +131,20 @@ pub const OUTCOMES: [Outcome; 5] = [
     Outcome::EntirelyOff,
 ];
 
-fn mean(v: &[f64]) -> Option<f64> {
+pub(super) fn mean(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
 /// Per-block grasp/release times from the world, on the robot's clock (ms).
 #[derive(Default, Clone)]
-struct Timeline {
-    grasped: Vec<Option<u64>>,
-    released: Vec<Option<u64>>,
+pub(super) struct Timeline {
+    pub(super) grasped: Vec<Option<u64>>,
+    pub(super) released: Vec<Option<u64>>,
     holding: Vec<bool>,
 }
 
 impl Timeline {
-    fn new(n: usize) -> Self {
+    pub(super) fn new(n: usize) -> Self {
         Timeline {
             grasped: vec![None; n],
             released: vec![None; n],
@@ -153,7 +153,7 @@ impl Timeline {
     }
 
     /// Returns (block, picked?) transitions.
-    fn update(&mut self, w: &WorldSnapshot) -> Vec<(usize, bool)> {
+    pub(super) fn update(&mut self, w: &WorldSnapshot) -> Vec<(usize, bool)> {
         let mut out = vec![];
         for (i, b) in w.blocks.iter().enumerate().take(self.holding.len()) {
             if b.grasped && !self.holding[i] {
@@ -170,7 +170,7 @@ impl Timeline {
     }
 }
 
-fn score_world(w: &WorldSnapshot, n: usize) -> (Score, Vec<[f64; 3]>) {
+pub(super) fn score_world(w: &WorldSnapshot, n: usize) -> (Score, Vec<[f64; 3]>) {
     let stencil = table::stencil();
     let poses: Vec<scoring::BlockPose> = w
         .blocks

@@ -18,7 +18,8 @@ use super::policy::{Event, Look, Obs, Policy, Step, Tuning};
 use super::table::{card_centre, plate_centre};
 use crate::interface::{CameraModel, DwellKind, Interface, Profile, RigidGroup};
 use crate::sim::glasses::{GazeProducer, SimTime};
-use crate::sim::panda::{SimHandle, WorldSnapshot};
+use crate::sim::panda::view::WorldView;
+use crate::sim::panda::WorldSnapshot;
 use crate::vision::art::{group_centre, Placed};
 
 /// Head poses and gaze points the user produced, for the camera and the overlays.
@@ -78,7 +79,7 @@ pub fn group_poses(
 }
 
 pub struct SyntheticUser {
-    sim: Arc<SimHandle>,
+    sim: Arc<dyn WorldView>,
     iface: Interface,
     layout: Vec<RigidGroup>,
     cam: CameraModel,
@@ -94,7 +95,7 @@ pub struct SyntheticUser {
 
 /// Everything the synthetic user is made from.
 pub struct UserSetup {
-    pub sim: Arc<SimHandle>,
+    pub sim: Arc<dyn WorldView>,
     pub iface: Interface,
     pub profile: Profile,
     /// The scene camera as simulated (the user's gaze is reported in its image).

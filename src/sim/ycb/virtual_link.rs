@@ -1,0 +1,193 @@
+//! The controller's end of a lockstep FCI link: the executive's `RobotLink` for
+//! `runner::loop_once`, with every message as bytes. Requests are encoded with the
+//! controller's codec and handed to the simulated robot's request handler; its
+//! responses come back as the TCP byte stream and are framed and decoded here; each
+//! joint-velocity command is encoded as the RobotCommand datagram the robot decodes.
+//!
+//! `send` fails with `MotionAborted` once the robot has answered the Move with a final
+//! status, as `FciClient::send_command` does, so the loop's failure path runs.
+
+use dgui_rt::executive::RobotInput;
+use dgui_rt::fci::{
+    self, AutomaticErrorRecoveryStatus, CodecError, Command, CommandHeader, ConnectRequest,
+    ConnectStatus, MoveControllerMode, MoveMotionGeneratorMode, MoveRequest, MoveStatus,
+    RobotCommand, RobotState, Service, SetCollisionBehaviorRequest, SetterStatus,
+};
+use dgui_rt::kinematics::Joints;
+use dgui_rt::runner::{LinkError, RobotLink};
+
+use crate::sim::panda::lockstep::LockstepPanda;
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Motion {
+    Idle,
+    Running { id: u32 },
+    Ended { status: MoveStatus },
+}
+
+pub struct VirtualLink {
+    cmd: [u8; RobotCommand::WIRE_LEN],
+    cmd_ready: bool,
+    pub motion: Motion,
+    next_id: u32,
+    rx: Vec<u8>,
+    /// The last AutomaticErrorRecovery: its id and, once answered, its status.
+    pub recovery: Option<(u32, Option<AutomaticErrorRecoveryStatus>)>,
+    pub collision: SetCollisionBehaviorRequest,
+}
+
+/// What the executive reads from a decoded state (as `fci_link` maps it).
+pub fn to_input(s: &RobotState) -> RobotInput {
+    RobotInput {
+        message_id: s.message_id,
+        q: s.q,
+        dq_d: s.dq_d,
+        ddq_d: s.ddq_d,
+        f_ext: s.o_f_ext_hat_k,
+        robot_mode: s.robot_mode,
+        robot_error: s.errors.iter().any(|e| *e),
+    }
+}
+
+impl VirtualLink {
+    pub fn new(collision: SetCollisionBehaviorRequest) -> Self {
+        VirtualLink {
+            cmd: [0u8; RobotCommand::WIRE_LEN],
+            cmd_ready: false,
+            motion: Motion::Idle,
+            next_id: 1,
+            rx: Vec::new(),
+            recovery: None,
+            collision,
+        }
+    }
+
+    fn request<S: Service>(
+        &mut self,
+        robot: &mut LockstepPanda,
+        req: &S::Request,
+    ) -> Result<u32, CodecError> {
+        let id = self.next_id;
+        self.next_id += 1;
+        let mut buf = [0u8; 1024];
+        let n = fci::encode_request::<S>(id, req, &mut buf)?;
+        robot.robot_request(&buf[..n])?;
+        Ok(id)
+    }
+
+    /// Connect (version 5), as `FciClient::connect` opens the session.
+    pub fn connect(&mut self, robot: &mut LockstepPanda) -> anyhow::Result<()> {
+        let req = ConnectRequest {
+            version: fci::ProtocolVersion::CURRENT.server_version(),
+            udp_port: 0,
+        };
+        self.request::<fci::Connect>(robot, &req)?;
+        robot.take_robot_tx(&mut self.rx);
+        let n = CommandHeader::frame_len(&self.rx)?.unwrap_or(usize::MAX);
+        anyhow::ensure!(n <= self.rx.len(), "no Connect response");
+        let (_, resp) = fci::decode_response::<fci::Connect>(&self.rx[..n])?;
+        self.rx.drain(..n);
+        anyhow::ensure!(
+            resp.status == ConnectStatus::Success,
+            "robot refused Connect: version {}",
+            resp.version
+        );
+        Ok(())
+    }
+
+    /// Collision thresholds, then a joint-velocity motion (`FciLink::prepare` after any
+    /// recovery). Both answer at once in the simulator.
+    pub fn prepare(&mut self, robot: &mut LockstepPanda) -> anyhow::Result<()> {
+        let collision = self.collision;
+        self.request::<fci::SetCollisionBehavior>(robot, &collision)?;
+        let mv = MoveRequest::new(
+            MoveControllerMode::JointImpedance,
+            MoveMotionGeneratorMode::JointVelocity,
+        );
+        let id = self.request::<fci::Move>(robot, &mv)?;
+        self.motion = Motion::Running { id };
+        self.poll(robot)?;
+        match self.motion {
+            Motion::Running { .. } => Ok(()),
+            m => anyhow::bail!("Move refused: {m:?}"),
+        }
+    }
+
+    pub fn start_recovery(&mut self, robot: &mut LockstepPanda) -> anyhow::Result<()> {
+        let id = self.request::<fci::AutomaticErrorRecovery>(robot, &fci::Empty)?;
+        self.recovery = Some((id, None));
+        self.poll(robot)
+    }
+
+    /// Reads the robot's responses: a Move's final status, a recovery's answer.
+    pub fn poll(&mut self, robot: &mut LockstepPanda) -> anyhow::Result<()> {
+        robot.take_robot_tx(&mut self.rx);
+        while let Some(n) = CommandHeader::frame_len(&self.rx)? {
+            if n > self.rx.len() {
+                break;
+            }
+            let msg: Vec<u8> = self.rx.drain(..n).collect();
+            let h = CommandHeader::decode(&msg)?;
+            match h.command()? {
+                Command::Move => {
+                    let (_, s) = fci::decode_response::<fci::Move>(&msg)?;
+                    if self.motion == (Motion::Running { id: h.command_id })
+                        && s != MoveStatus::MotionStarted
+                    {
+                        self.motion = Motion::Ended { status: s };
+                    }
+                }
+                Command::AutomaticErrorRecovery => {
+                    let (_, s) = fci::decode_response::<fci::AutomaticErrorRecovery>(&msg)?;
+                    if let Some((id, st)) = self.recovery.as_mut() {
+                        if *id == h.command_id {
+                            *st = Some(s);
+                        }
+                    }
+                }
+                Command::SetCollisionBehavior => {
+                    let (_, s) = fci::decode_response::<fci::SetCollisionBehavior>(&msg)?;
+                    if s != SetterStatus::Success {
+                        tracing::warn!("SetCollisionBehavior answered {}", s.name());
+                    }
+                }
+                c => tracing::warn!("unexpected response to {c:?}"),
+            }
+        }
+        Ok(())
+    }
+
+    /// The command datagram the executive sent for the newest state, if any.
+    pub fn take_command(&mut self) -> Option<&[u8]> {
+        std::mem::take(&mut self.cmd_ready).then_some(&self.cmd[..])
+    }
+}
+
+impl RobotLink for VirtualLink {
+    /// Never called: the lockstep driver decodes each state and calls `loop_once`.
+    fn recv(&mut self) -> Result<RobotInput, LinkError> {
+        Err(LinkError::Timeout)
+    }
+
+    fn send(&mut self, message_id: u64, dq_c: &Joints) -> Result<(), LinkError> {
+        match self.motion {
+            Motion::Running { .. } => {}
+            Motion::Ended { .. } => return Err(LinkError::MotionAborted),
+            Motion::Idle => return Err(LinkError::MotionAborted),
+        }
+        RobotCommand::joint_velocity(message_id, *dq_c)
+            .encode(&mut self.cmd)
+            .map_err(|_| LinkError::Disconnected)?;
+        self.cmd_ready = true;
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<(), LinkError> {
+        Ok(())
+    }
+
+    /// Restoring takes robot time (recovery); the driver runs it between ticks.
+    fn restore(&mut self) -> Result<Joints, LinkError> {
+        Err(LinkError::Disconnected)
+    }
+}

@@ -1,0 +1,527 @@
+//! A YCB session in simulated time (`dgui sim --clock virtual`): the whole closed loop
+//! stepped in lockstep on one thread, one robot millisecond at a time, so a session runs
+//! as fast as the host computes it and the same seed gives the same report and the same
+//! session log, bit for bit.
+//!
+//! Each millisecond k (local time `T0 + k ms`, session time `k ms`):
+//! 1. the robot decodes the RobotCommand datagram the executive encoded at k−1 and
+//!    steps its core (arm, world, hand) — `sim::panda::lockstep`;
+//! 2. its TCP responses (a Move's end, a recovery) are framed and decoded by the
+//!    controller's link ([`super::virtual_link`]), and the hand's by the gripper task,
+//!    which then starts the executive's next open/close request
+//!    ([`super::virtual_gripper`]);
+//! 3. if a gaze sample or a scene frame is due, the synthetic user and the camera read
+//!    the world straight from the core and the glasses produce their datagrams and the
+//!    rendered frame, fed to the controller's live client (`LiveCore`: clock map, PTS
+//!    sync, gaze/frame merging) — `sim::glasses::lockstep`;
+//! 4. the vision side takes every event out of the live client through the same
+//!    per-event code as the service's vision hook (`exec::vision_side`: detection,
+//!    pipeline, confirm gate, cues, intent with seq and stamp, pushed on the intent queue);
+//! 5. the robot's encoded RobotState is decoded and the executive runs one
+//!    `runner::loop_once` (the RT thread's loop body), whose command is encoded for step 1;
+//!    after a link failure the loop's failure path runs and the link is restored as
+//!    `FciLink::restore` does (back-off, recovery, collision thresholds, Move);
+//! 6. the session log records are drained, and every 20 ms the session watches the world
+//!    for grasps and releases, as the real-time session does.
+//!
+//! Exercised as in real time: FCI Connect/SetCollisionBehavior/Move/recovery through the
+//! simulator's request handler, every RobotState and RobotCommand through the wire
+//! codecs, the gripper codec and handler, gaze as JSON datagrams through the parser, the
+//! clock map and sync, rendering and ArUco detection of every frame, the executive.
+//! Not exercised: sockets, threads, tokio, the service shell (supervisor, watchdog,
+//! control socket, telemetry and feedback hooks), link supervision, network delay and
+//! scheduling jitter, and H.264: the rendered frame is handed to detection as decoded,
+//! one frame period (40 ms) after capture.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+
+use anyhow::Context;
+use dgui_rt::executive::Executive;
+use dgui_rt::fci::{RobotMode, RobotState};
+use dgui_rt::health::Health;
+use dgui_rt::intent::Action;
+use dgui_rt::mode::Mode;
+use dgui_rt::record::{encode_config, Record, MAGIC, RECORD_SIZE};
+use dgui_rt::runner::{self, LoopStats, RtIo};
+use dgui_rt::time::{Duration, Instant};
+use serde::Serialize;
+
+use super::camera::{CameraSetup, OverlayOpts, SceneCamera};
+use super::config_gen;
+use super::policy::Event;
+use super::session::{score_world, BlockResult, SessionOptions, SessionResult, Timeline, OUTCOMES};
+use super::table::{self, START_Q, TABLE_Z};
+use super::user::{SyntheticUser, UserSetup, UserShared};
+use super::virtual_gripper::VirtualGripper;
+use super::virtual_link::{to_input, Motion, VirtualLink};
+use crate::appliance::config;
+use crate::appliance::engine::CommandError;
+use crate::appliance::vision_health::VisionHealth;
+use crate::exec::user_side::{vision_config_for, UserSide};
+use crate::exec::vision_side::{Unhandled, VisionSide};
+use crate::gaze::live_core::LiveCore;
+use crate::interface::{CameraModel, Interface};
+use crate::sim::glasses::lockstep::{LockstepGlasses, LockstepGlassesConfig};
+use crate::sim::panda::lockstep::LockstepPanda;
+use crate::sim::panda::view::{fill_from_core, SharedSnapshot};
+use crate::sim::panda::{SimConfig, WorldSnapshot};
+use crate::vision::detect::DetectorOptions;
+use crate::vision::pipeline::Vision;
+
+/// Local monotonic time at robot millisecond 0: any fixed value does.
+const T0_US: u64 = 1_000_000_000;
+/// The experimenter's "go", once the video has reached the pipeline (as in real time).
+const GO_MS: u64 = 1500;
+/// `FciLink::restore`'s first back-off.
+const RESTORE_BACKOFF_MS: u64 = 50;
+
+/// Wall time per stage of the loop (s), for finding what bounds the speed.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct StageTimes {
+    pub robot_s: f64,
+    pub executive_s: f64,
+    pub user_s: f64,
+    pub render_s: f64,
+    pub datagrams_s: f64,
+    pub detect_s: f64,
+    pub gaze_pipeline_s: f64,
+    pub other_s: f64,
+    pub frames: u64,
+    pub gaze_samples: u64,
+}
+
+pub struct VirtualRun {
+    pub result: SessionResult,
+    /// The session log as `dgui replay` reads it: magic, config block, records.
+    pub log: Vec<u8>,
+    pub records: u64,
+    pub sim_s: f64,
+    pub wall_s: f64,
+    pub stages: StageTimes,
+}
+
+fn say(o: &SessionOptions, msg: &str) {
+    if !o.progress {
+        return;
+    }
+    if o.progress_stderr {
+        eprintln!("{msg}");
+    } else {
+        println!("{msg}");
+    }
+}
+
+fn push_record(io: &mut RtIo, r: Record) {
+    if let Some(tx) = io.record.as_mut() {
+        let mut buf = [0u8; RECORD_SIZE];
+        r.encode(&mut buf);
+        tx.push(buf);
+    }
+}
+
+/// Where `FciLink::restore` is after a failure.
+enum Restore {
+    Waiting { until_ms: u64 },
+    Recovering,
+}
+
+pub fn run_virtual(o: &SessionOptions, record: Option<&Path>) -> anyhow::Result<VirtualRun> {
+    anyhow::ensure!(
+        (1..=8).contains(&o.blocks),
+        "--blocks must be 1..=8 (the stencil has 8 squares)"
+    );
+    static RUN: AtomicU64 = AtomicU64::new(0);
+    let dir = std::env::temp_dir().join(format!(
+        "dgui-ycb-virtual-{}-{}-{}",
+        std::process::id(),
+        RUN.fetch_add(1, Ordering::Relaxed),
+        o.seed
+    ));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let r = run_in(o, &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+    let r = r?;
+    if let Some(p) = record {
+        std::fs::write(p, &r.log).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(r)
+}
+
+fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
+    let wall0 = std::time::Instant::now();
+    let cam = CameraModel::tobii_g2_1080p().scaled_to(o.width, o.height);
+    let generated = config_gen::write(
+        dir,
+        o.robot,
+        o.glasses,
+        &cam,
+        &config_gen::default_layout_text(),
+    )?;
+    let loaded = config::load(&generated.config)
+        .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
+    let cfg = loaded.config;
+    let iface = Interface::load(&generated.layout)
+        .map_err(|e| anyhow::anyhow!("{}", e.into_messages().join("\n")))?;
+    let profile = crate::exec::vision_hook::profile(&cfg);
+    let stencil = table::stencil();
+    let squares: Vec<[f64; 2]> = stencil.squares[..o.blocks]
+        .iter()
+        .map(|s| [s.cx, s.cy])
+        .collect();
+
+    // The simulated world.
+    let mut robot = LockstepPanda::new(&SimConfig {
+        table_z: TABLE_Z,
+        blocks: table::start_row(o.blocks),
+        initial_q: START_Q,
+        ..SimConfig::default()
+    });
+    let view = Arc::new(SharedSnapshot::default());
+    view.set_from(&robot.core);
+    let shared = Arc::new(UserShared::default());
+    let mut user = SyntheticUser::new(UserSetup {
+        sim: view.clone(),
+        iface: iface.clone(),
+        profile,
+        cam: cam.clone(),
+        params: o.user,
+        seed: o.seed,
+        squares,
+        shared: shared.clone(),
+    })?;
+    let mut camera = SceneCamera::new(CameraSetup {
+        sim: view.clone(),
+        iface: iface.clone(),
+        cam: cam.clone(),
+        stencil: stencil.clone(),
+        shared: shared.clone(),
+        overlay: o.overlay.as_ref().map(|d| OverlayOpts {
+            dir: d.clone(),
+            every_s: 8.0,
+            max: 12,
+        }),
+        noise: if o.user.noise_deg > 0.0 { 2.0 } else { 0.0 },
+        seed: o.seed,
+    })?;
+    let mut glasses = LockstepGlasses::new(LockstepGlassesConfig {
+        fps: o.fps,
+        ..LockstepGlassesConfig::default()
+    });
+
+    // The controller, as `dgui run` configures it.
+    let exec_cfg = crate::exec::config_map::exec_config(&cfg);
+    let mut exec = Executive::new(exec_cfg);
+    let health = Arc::new(Health::new());
+    health.set_mode(Mode::Disarmed);
+    let (mut io, mut host) = runner::queues(health.clone(), true);
+    let mut log = Vec::with_capacity(1 << 20);
+    log.extend_from_slice(MAGIC);
+    log.extend_from_slice(&encode_config(&exec_cfg));
+    let mut records = 0u64;
+    let mut lstats = LoopStats::default();
+    let base = crate::exec::vision_hook::vision_config(&cfg)?;
+    let mut users = UserSide::new(&cfg, host.settings);
+    let vc = vision_config_for(&cfg, None, &base).map_err(anyhow::Error::msg)?;
+    let mut vision = Vision::new(&vc, DetectorOptions::default())?;
+    let (cues, mut cue_rx) = crate::feedback::channel(crate::feedback::hook::CUE_QUEUE);
+    let mut side = VisionSide::new(crate::confirm::Confirm::from_config(&cfg.confirm)?, cues);
+    let vh = VisionHealth::new();
+    let actions = Mutex::new(host.actions);
+    let commands = |a: Action| -> Result<(), CommandError> {
+        let mut tx = actions.lock().unwrap_or_else(|e| e.into_inner());
+        if tx.push(a) {
+            Ok(())
+        } else {
+            Err(CommandError::QueueFull)
+        }
+    };
+    let tcfg = crate::gaze::TobiiConfig::default();
+    let mut live = LiveCore::new(
+        Duration::from_millis(tcfg.max_gaze_hold_ms),
+        Duration::from_millis(tcfg.rtsp_latency_ms),
+    );
+    let mut link = VirtualLink::new(crate::exec::fci_link::collision_from_config(
+        &cfg.robot.collision,
+    ));
+    link.connect(&mut robot)?;
+    link.prepare(&mut robot)?;
+    health.robot_link.store(true, Ordering::Release);
+    let mut gripper = if cfg.gripper.enabled {
+        Some(VirtualGripper::connect(cfg.gripper.clone(), &mut robot)?)
+    } else {
+        None
+    };
+
+    let mut st = StageTimes::default();
+    let mut restore: Option<Restore> = None;
+    let mut w = WorldSnapshot::default();
+    let mut tl = Timeline::new(o.blocks);
+    let n = o.blocks;
+    let (mut t0, mut last_release) = (0u64, 0u64);
+    let mut pick_start = vec![0u64; n];
+    let (mut rearms, mut gave_up) = (0, 0);
+    let mut reflexes = Vec::new();
+    let mut reflexes_seen = 0;
+    let mut done_at: Option<u64> = None;
+    let mut timed_out = false;
+    let mut go = false;
+    let timeout_ms = GO_MS + (o.timeout_s * 1000.0) as u64;
+    let secs = |t0: u64, ms: u64| ms.saturating_sub(t0) as f64 * 1e-3;
+    let mut k: u64 = 0;
+    loop {
+        k += 1;
+        let now = Instant::from_micros(T0_US + k * 1000);
+        let elapsed_us = k * 1000;
+
+        let c0 = std::time::Instant::now();
+        if let Some(cmd) = link.take_command() {
+            robot.command(cmd);
+        }
+        let got_state = robot.tick().map(|b| RobotState::decode(b)).transpose()?;
+        link.poll(&mut robot)?;
+        if let Some(g) = gripper.as_mut() {
+            g.poll(&mut robot, &mut host.gripper)?;
+        }
+        let c1 = std::time::Instant::now();
+        st.robot_s += (c1 - c0).as_secs_f64();
+
+        if glasses.capture_due(elapsed_us) {
+            view.set_from(&robot.core);
+            glasses.step(elapsed_us, now, &mut user, &mut camera, &mut live)?;
+        }
+        side.poll(&mut vision, &mut users, &health, &commands, now);
+        live.poll(now);
+        while let Some(e) = live.pop() {
+            let frame = matches!(e, crate::gaze::GazeEvent::Frame { .. });
+            let e0 = std::time::Instant::now();
+            let un = side.on_event(e, &mut vision, &mut users, &mut host.intents, &vh);
+            let dt = e0.elapsed().as_secs_f64();
+            if frame {
+                st.detect_s += dt;
+            } else {
+                st.gaze_pipeline_s += dt;
+            }
+            if let Some(Unhandled::Link { stream, status }) = un {
+                tracing::debug!("glasses {stream:?} link {status:?}");
+            }
+        }
+
+        let x0 = std::time::Instant::now();
+        if let Some(state) = got_state {
+            let input = to_input(&state);
+            match restore {
+                None => {
+                    let r =
+                        runner::loop_once(&mut link, &mut exec, &mut io, &mut lstats, &input, now, &|| now);
+                    if r.is_err() {
+                        // runner::run's failure path.
+                        lstats.link_errors += 1;
+                        health.robot_link.store(false, Ordering::Relaxed);
+                        if !matches!(exec.mode(), Mode::EStop(_)) {
+                            push_record(&mut io, Record::LinkLost);
+                            exec.on_link_lost();
+                        }
+                        health.set_mode(exec.mode());
+                        restore = Some(Restore::Waiting {
+                            until_ms: k + RESTORE_BACKOFF_MS,
+                        });
+                    }
+                }
+                Some(Restore::Waiting { until_ms }) if k >= until_ms => {
+                    if state.robot_mode == RobotMode::Reflex as u8 {
+                        link.start_recovery(&mut robot)?;
+                        restore = Some(Restore::Recovering);
+                    } else {
+                        restore = None;
+                    }
+                }
+                Some(Restore::Recovering) => match link.recovery {
+                    Some((_, Some(s))) if s == dgui_rt::fci::AutomaticErrorRecoveryStatus::Success => {
+                        restore = None
+                    }
+                    Some((_, Some(_))) => {
+                        restore = Some(Restore::Waiting {
+                            until_ms: k + 4 * RESTORE_BACKOFF_MS,
+                        })
+                    }
+                    _ => {}
+                },
+                Some(Restore::Waiting { .. }) => {}
+            }
+            if restore.is_none() && !matches!(link.motion, Motion::Running { .. }) {
+                link.prepare(&mut robot)?;
+                push_record(&mut io, Record::MotionStart { dq: state.dq });
+                exec.on_motion_start(&state.dq);
+                health.robot_link.store(true, Ordering::Relaxed);
+            }
+        }
+        if let Some(rx) = host.record.as_mut() {
+            while let Some(r) = rx.pop() {
+                log.extend_from_slice(&r);
+                records += 1;
+            }
+        }
+        while cue_rx.try_recv().is_some() {}
+        let x1 = std::time::Instant::now();
+        st.executive_s += (x1 - x0).as_secs_f64();
+
+        if k == GO_MS {
+            go = true;
+            t0 = robot.core.now_ms;
+            last_release = t0;
+            pick_start.fill(t0);
+            reflexes_seen = robot.stats.reflexes;
+            shared.go.store(true, Ordering::Release);
+            say(
+                o,
+                &format!(
+                    "session started (seed {}, {n} blocks, {}x{} scene video, virtual clock: lockstep, simulated time)",
+                    o.seed, o.width, o.height
+                ),
+            );
+        }
+        if go && k.is_multiple_of(20) {
+            fill_from_core(&robot.core, &mut w);
+            if robot.stats.reflexes != reflexes_seen {
+                reflexes_seen = robot.stats.reflexes;
+                let what = dgui_rt::fci::ErrorMask(robot.stats.last_reflex).to_string();
+                say(o, &format!("  robot: REFLEX at {:.1} s: {what}", secs(t0, w.message_id)));
+                reflexes.push(what);
+            }
+            for (i, picked) in tl.update(&w) {
+                let t = secs(t0, w.message_id);
+                if picked {
+                    pick_start[i] = last_release;
+                    say(o, &format!("  block {}/{n}  picked   at {t:7.1} s  (pick {:.1} s)", i + 1, (w.message_id - last_release) as f64 * 1e-3));
+                } else {
+                    last_release = w.message_id;
+                    let g = tl.grasped[i].unwrap_or(w.message_id);
+                    say(o, &format!("  block {}/{n}  released at {t:7.1} s  (place {:.1} s)", i + 1, (w.message_id - g) as f64 * 1e-3));
+                }
+            }
+            let events: Vec<_> =
+                std::mem::take(&mut *shared.events.lock().unwrap_or_else(|e| e.into_inner()));
+            for (e, _) in events {
+                match e {
+                    Event::Rearm { .. } => {
+                        rearms += 1;
+                        say(o, "  user: the arm does not respond; re-arming (ARM dwell)");
+                    }
+                    Event::GaveUp { block, why, .. } => {
+                        gave_up += 1;
+                        say(o, &format!("  user: gave up block {} ({why})", block + 1));
+                    }
+                    Event::Step { .. } => {}
+                }
+            }
+            if done_at.is_none() && shared.done.load(Ordering::Acquire) {
+                done_at = Some(k);
+            }
+        }
+        st.other_s += x1.elapsed().as_secs_f64();
+        // Let dropped blocks land before scoring, as the real-time session does.
+        if done_at.is_some_and(|d| k >= d + 300) {
+            break;
+        }
+        if k >= timeout_ms {
+            timed_out = true;
+            break;
+        }
+    }
+    st.user_s = glasses.times.gaze_producer.as_secs_f64();
+    st.render_s = glasses.times.render.as_secs_f64();
+    st.datagrams_s = glasses.times.datagrams.as_secs_f64();
+    st.frames = glasses.times.frames;
+    st.gaze_samples = glasses.times.samples;
+
+    fill_from_core(&robot.core, &mut w);
+    tl.update(&w);
+    let completed = shared.done.load(Ordering::Acquire);
+    let (score, positions) = score_world(&w, n);
+    let end = if completed {
+        last_release.max(t0)
+    } else {
+        w.message_id
+    };
+    let blocks: Vec<BlockResult> = (0..n)
+        .map(|i| {
+            let g = tl.grasped[i];
+            let r = tl.released[i];
+            let oc = score.outcomes[i];
+            BlockResult {
+                block: i + 1,
+                picked_at_s: g.map(|g| secs(t0, g)),
+                placed_at_s: r.map(|r| secs(t0, r)),
+                pick_s: g.map(|g| g.saturating_sub(pick_start[i]) as f64 * 1e-3),
+                place_s: match (g, r) {
+                    (Some(g), Some(r)) => Some(r.saturating_sub(g) as f64 * 1e-3),
+                    _ => None,
+                },
+                outcome: oc.label(),
+                points: oc.points(),
+                position: positions[i],
+            }
+        })
+        .collect();
+    let picks: Vec<f64> = blocks.iter().filter_map(|b| b.pick_s).collect();
+    let places: Vec<f64> = blocks.iter().filter_map(|b| b.place_s).collect();
+    let result = SessionResult {
+        seed: o.seed,
+        score: score.total,
+        max_score: 2 * n as i32,
+        counts: OUTCOMES.map(|oc| score.count(oc)),
+        total_s: secs(t0, end),
+        mean_pick_s: super::session::mean(&picks),
+        mean_place_s: super::session::mean(&places),
+        completed,
+        timed_out,
+        rearms,
+        gave_up,
+        user: o.user,
+        width: o.width,
+        height: o.height,
+        robot_reflexes: reflexes,
+        missed_commands: robot.stats.missed_cycles,
+        late_commands: robot.stats.late,
+        sim_paused_ms: 0,
+        blocks,
+    };
+    Ok(VirtualRun {
+        result,
+        log,
+        records,
+        sim_s: k as f64 * 1e-3,
+        wall_s: wall0.elapsed().as_secs_f64(),
+        stages: st,
+    })
+}
+
+/// Per-stage wall time as a table, with each stage's share of the simulated time.
+pub fn print_stages(r: &VirtualRun) {
+    let s = &r.stages;
+    let per = |x: f64| x / r.sim_s.max(1e-9) * 1000.0;
+    eprintln!(
+        "virtual clock: {:.1} s simulated in {:.1} s wall ({:.1}× real time); {} frames, {} gaze samples, {} log records",
+        r.sim_s,
+        r.wall_s,
+        r.sim_s / r.wall_s.max(1e-9),
+        s.frames,
+        s.gaze_samples,
+        r.records
+    );
+    eprintln!("  stage               wall s   ms per simulated s");
+    for (name, v) in [
+        ("robot (sim + codec)", s.robot_s),
+        ("executive loop", s.executive_s),
+        ("synthetic user", s.user_s),
+        ("render", s.render_s),
+        ("datagrams", s.datagrams_s),
+        ("detect (on_image)", s.detect_s),
+        ("gaze pipeline", s.gaze_pipeline_s),
+        ("watch + rest", s.other_s),
+    ] {
+        eprintln!("  {name:<20} {v:7.2}   {:7.1}", per(v));
+    }
+}
