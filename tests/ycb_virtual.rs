@@ -29,7 +29,11 @@ fn one_seed_gives_the_same_report_and_session_log_bit_for_bit() {
     );
     println!("{ja}");
     assert_eq!(ja, jb, "reports differ");
-    assert!(a.records > 1000, "a session log with records: {}", a.records);
+    assert!(
+        a.records > 1000,
+        "a session log with records: {}",
+        a.records
+    );
     assert_eq!(a.log.len(), b.log.len(), "session log lengths differ");
     assert!(a.log == b.log, "session logs differ");
     assert!(a.result.completed && a.result.score >= 1, "{ja}");

@@ -10,5 +10,5 @@ pub mod macro_player;
 pub mod replay_cli;
 pub mod telemetry_hook;
 pub mod user_side;
-pub mod vision_side;
 pub mod vision_hook;
+pub mod vision_side;

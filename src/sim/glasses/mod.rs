@@ -19,9 +19,9 @@
 //! (see `rtsp`: RTP/H.264 interleaved over TCP; UDP transport is refused with 461).
 
 pub mod encoder;
+pub mod lockstep;
 pub mod offline;
 pub mod producers;
-pub mod lockstep;
 pub mod rtsp;
 mod streams;
 pub mod wire;

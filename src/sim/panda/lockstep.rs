@@ -13,8 +13,8 @@ use dgui_rt::fci::gripper::{
     self as gp, GripperCommand, GripperConnectStatus, GripperHeader, GRIPPER_VERSION,
 };
 use dgui_rt::fci::{
-    self, CodecError, CommandHeader, ConnectResponse, ConnectStatus, ProtocolVersion,
-    RobotCommand, RobotState,
+    self, CodecError, CommandHeader, ConnectResponse, ConnectStatus, ProtocolVersion, RobotCommand,
+    RobotState,
 };
 
 use super::arm::{Arm, ArmEvent, ArmMode};

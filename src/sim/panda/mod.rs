@@ -16,13 +16,13 @@
 pub mod arm;
 pub mod core;
 pub mod hand;
+pub mod lockstep;
 pub mod scripted;
 mod server;
 pub mod service;
 pub mod stats;
 pub mod view;
 pub mod world;
-pub mod lockstep;
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::sync::atomic::{AtomicBool, Ordering};

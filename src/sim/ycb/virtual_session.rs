@@ -313,8 +313,15 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
             let input = to_input(&state);
             match restore {
                 None => {
-                    let r =
-                        runner::loop_once(&mut link, &mut exec, &mut io, &mut lstats, &input, now, &|| now);
+                    let r = runner::loop_once(
+                        &mut link,
+                        &mut exec,
+                        &mut io,
+                        &mut lstats,
+                        &input,
+                        now,
+                        &|| now,
+                    );
                     if r.is_err() {
                         // runner::run's failure path.
                         lstats.link_errors += 1;
@@ -338,7 +345,9 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
                     }
                 }
                 Some(Restore::Recovering) => match link.recovery {
-                    Some((_, Some(s))) if s == dgui_rt::fci::AutomaticErrorRecoveryStatus::Success => {
+                    Some((_, Some(s)))
+                        if s == dgui_rt::fci::AutomaticErrorRecoveryStatus::Success =>
+                    {
                         restore = None
                     }
                     Some((_, Some(_))) => {
@@ -387,18 +396,35 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
             if robot.stats.reflexes != reflexes_seen {
                 reflexes_seen = robot.stats.reflexes;
                 let what = dgui_rt::fci::ErrorMask(robot.stats.last_reflex).to_string();
-                say(o, &format!("  robot: REFLEX at {:.1} s: {what}", secs(t0, w.message_id)));
+                say(
+                    o,
+                    &format!("  robot: REFLEX at {:.1} s: {what}", secs(t0, w.message_id)),
+                );
                 reflexes.push(what);
             }
             for (i, picked) in tl.update(&w) {
                 let t = secs(t0, w.message_id);
                 if picked {
                     pick_start[i] = last_release;
-                    say(o, &format!("  block {}/{n}  picked   at {t:7.1} s  (pick {:.1} s)", i + 1, (w.message_id - last_release) as f64 * 1e-3));
+                    say(
+                        o,
+                        &format!(
+                            "  block {}/{n}  picked   at {t:7.1} s  (pick {:.1} s)",
+                            i + 1,
+                            (w.message_id - last_release) as f64 * 1e-3
+                        ),
+                    );
                 } else {
                     last_release = w.message_id;
                     let g = tl.grasped[i].unwrap_or(w.message_id);
-                    say(o, &format!("  block {}/{n}  released at {t:7.1} s  (place {:.1} s)", i + 1, (w.message_id - g) as f64 * 1e-3));
+                    say(
+                        o,
+                        &format!(
+                            "  block {}/{n}  released at {t:7.1} s  (place {:.1} s)",
+                            i + 1,
+                            (w.message_id - g) as f64 * 1e-3
+                        ),
+                    );
                 }
             }
             let events: Vec<_> =
