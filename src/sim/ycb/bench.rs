@@ -150,6 +150,7 @@ pub fn main(args: &[String]) -> anyhow::Result<ExitCode> {
                 }
                 Clock::Virtual => {
                     let v = run_virtual(&o, None)?;
+                    super::virtual_session::print_stages(&v);
                     (v.result, v.sim_s)
                 }
             };

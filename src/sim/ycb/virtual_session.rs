@@ -76,6 +76,8 @@ const T0_US: u64 = 1_000_000_000;
 const GO_MS: u64 = 1500;
 /// `FciLink::restore`'s first back-off.
 const RESTORE_BACKOFF_MS: u64 = 50;
+/// Longest the executive may take to bring the arm to rest at the end.
+const STOP_LIMIT_MS: u64 = 3000;
 
 /// Wall time per stage of the loop (s), for finding what bounds the speed.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -265,6 +267,8 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
     let mut reflexes = Vec::new();
     let mut reflexes_seen = 0;
     let mut done_at: Option<u64> = None;
+    // When the session was over (robot ms) and the world then, for scoring.
+    let mut stopping: Option<(u64, WorldSnapshot)> = None;
     let mut timed_out = false;
     let mut go = false;
     let timeout_ms = GO_MS + (o.timeout_s * 1000.0) as u64;
@@ -322,6 +326,9 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
                         now,
                         &|| now,
                     );
+                    if stopping.is_some() && r.as_ref().is_ok_and(|out| out.at_rest) {
+                        break;
+                    }
                     if r.is_err() {
                         // runner::run's failure path.
                         lstats.link_errors += 1;
@@ -447,23 +454,35 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
             }
         }
         st.other_s += x1.elapsed().as_secs_f64();
-        // Let dropped blocks land before scoring, as the real-time session does.
-        if done_at.is_some_and(|d| k >= d + 300) {
-            break;
+        // Let dropped blocks land before scoring, as the real-time session does; then
+        // stop the controller as the service stops (a recorded Disarm, decelerate to
+        // rest), so the session log ends as a real one does.
+        let over = done_at.is_some_and(|d| k >= d + 300);
+        if stopping.is_none() && (over || k >= timeout_ms) {
+            timed_out = !over;
+            fill_from_core(&robot.core, &mut w);
+            tl.update(&w);
+            stopping = Some((k, w.clone()));
+            push_record(&mut io, Record::Action { action: Action::Disarm });
+            exec.request_stop();
         }
-        if k >= timeout_ms {
-            timed_out = true;
+        if stopping.as_ref().is_some_and(|(s, _)| k >= s + STOP_LIMIT_MS) {
             break;
         }
     }
+    if let Some(rx) = host.record.as_mut() {
+        while let Some(r) = rx.pop() {
+            log.extend_from_slice(&r);
+            records += 1;
+        }
+    }
+    let (_, w) = stopping.unwrap_or((k, w));
     st.user_s = glasses.times.gaze_producer.as_secs_f64();
     st.render_s = glasses.times.render.as_secs_f64();
     st.datagrams_s = glasses.times.datagrams.as_secs_f64();
     st.frames = glasses.times.frames;
     st.gaze_samples = glasses.times.samples;
 
-    fill_from_core(&robot.core, &mut w);
-    tl.update(&w);
     let completed = shared.done.load(Ordering::Acquire);
     let (score, positions) = score_world(&w, n);
     let end = if completed {
