@@ -39,7 +39,7 @@ use std::sync::{Arc, Mutex};
 
 use anyhow::Context;
 use dgui_rt::executive::Executive;
-use dgui_rt::fci::{RobotMode, RobotState};
+use dgui_rt::fci::{AutomaticErrorRecoveryStatus, RobotMode, RobotState};
 use dgui_rt::health::Health;
 use dgui_rt::intent::Action;
 use dgui_rt::mode::Mode;
@@ -283,7 +283,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
         if let Some(cmd) = link.take_command() {
             robot.command(cmd);
         }
-        let got_state = robot.tick().map(|b| RobotState::decode(b)).transpose()?;
+        let got_state = robot.tick().map(RobotState::decode).transpose()?;
         link.poll(&mut robot)?;
         if let Some(g) = gripper.as_mut() {
             g.poll(&mut robot, &mut host.gripper)?;
@@ -352,11 +352,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
                     }
                 }
                 Some(Restore::Recovering) => match link.recovery {
-                    Some((_, Some(s)))
-                        if s == dgui_rt::fci::AutomaticErrorRecoveryStatus::Success =>
-                    {
-                        restore = None
-                    }
+                    Some((_, Some(AutomaticErrorRecoveryStatus::Success))) => restore = None,
                     Some((_, Some(_))) => {
                         restore = Some(Restore::Waiting {
                             until_ms: k + 4 * RESTORE_BACKOFF_MS,
@@ -463,10 +459,18 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
             fill_from_core(&robot.core, &mut w);
             tl.update(&w);
             stopping = Some((k, w.clone()));
-            push_record(&mut io, Record::Action { action: Action::Disarm });
+            push_record(
+                &mut io,
+                Record::Action {
+                    action: Action::Disarm,
+                },
+            );
             exec.request_stop();
         }
-        if stopping.as_ref().is_some_and(|(s, _)| k >= s + STOP_LIMIT_MS) {
+        if stopping
+            .as_ref()
+            .is_some_and(|(s, _)| k >= s + STOP_LIMIT_MS)
+        {
             break;
         }
     }
