@@ -1,6 +1,7 @@
 //! `dgui sim`: a closed-loop simulated YCB Block Pick-and-Place session — simulated Panda
 //! and glasses on loopback, the controller as `dgui run` starts it, a synthetic user
-//! looking at the printed interface. Runs in real time.
+//! looking at the printed interface. Runs in real time, or with `--clock virtual` in
+//! lockstep on a simulated clock (see `ycb::virtual_session`).
 
 use std::net::IpAddr;
 use std::path::PathBuf;
@@ -9,10 +10,20 @@ use std::process::ExitCode;
 use crate::sim::ycb::params::UserParams;
 use crate::sim::ycb::report;
 use crate::sim::ycb::session::{run_session, SessionOptions};
+use crate::sim::ycb::virtual_session::{print_stages, run_virtual};
+
+pub use crate::sim::ycb::Clock;
 
 #[derive(clap::Args, Debug, Clone)]
-#[command(about = "Simulated YCB Block Pick-and-Place session (real time, closed loop)")]
+#[command(about = "Simulated YCB Block Pick-and-Place session (closed loop; real or virtual time)")]
 pub struct Args {
+    /// real: wall clock over loopback sockets; virtual: lockstep simulated time.
+    #[arg(long, value_enum, default_value = "real")]
+    pub clock: Clock,
+    /// Virtual clock only: write the session log (the executive's record stream, as
+    /// `dgui replay` reads it) to this file.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     /// Seed of the synthetic user (noise, latency jitter, glances, drift).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -96,7 +107,20 @@ impl Args {
 
 /// Warnings from the controller go to stderr; `RUST_LOG` shows more.
 pub fn main(a: Args) -> anyhow::Result<ExitCode> {
-    let r = run_session(&a.session(), super::wiring::production)?;
+    let r = match a.clock {
+        Clock::Real => {
+            anyhow::ensure!(
+                a.record.is_none(),
+                "--record needs --clock virtual (real-time sessions record through dgui.toml)"
+            );
+            run_session(&a.session(), super::wiring::production)?
+        }
+        Clock::Virtual => {
+            let v = run_virtual(&a.session(), a.record.as_deref())?;
+            print_stages(&v);
+            v.result
+        }
+    };
     if a.json {
         println!("{}", serde_json::to_string(&r)?);
     } else {

@@ -11,3 +11,4 @@ pub mod telemetry_hook;
 pub mod user_side;
 pub mod vision_hook;
 pub mod vision_input;
+pub mod vision_side;

@@ -64,7 +64,10 @@ fn name_arg(word: &str, rest: &str) -> Result<String, String> {
 
 /// Shown form of untrusted text: at most 32 characters, escaped.
 fn shown(word: &str) -> String {
-    word.chars().take(32).flat_map(char::escape_default).collect()
+    word.chars()
+        .take(32)
+        .flat_map(char::escape_default)
+        .collect()
 }
 
 pub fn parse_request(line: &str) -> Result<Request, String> {
@@ -102,7 +105,10 @@ pub fn parse_request(line: &str) -> Result<Request, String> {
         return Ok(Request::Host(h));
     }
     let known = COMMANDS.iter().any(|(n, _)| *n == word)
-        || matches!(word, "status" | "macro-point" | "macro-save" | "macro-cancel");
+        || matches!(
+            word,
+            "status" | "macro-point" | "macro-save" | "macro-cancel"
+        );
     if !known {
         return Err(format!("unknown command '{}' ({HELP})", shown(word)));
     }
@@ -218,7 +224,13 @@ mod tests {
 
     #[test]
     fn only_ascii_requests_are_read() {
-        for bad in ["arm\u{2028}", "\u{2003}arm", "\u{430}rm", "arm\u{a0}", "ar\0m"] {
+        for bad in [
+            "arm\u{2028}",
+            "\u{2003}arm",
+            "\u{430}rm",
+            "arm\u{a0}",
+            "ar\0m",
+        ] {
             let e = parse_request(bad).unwrap_err();
             assert!(e.contains("printable ASCII"), "{bad:?}: {e}");
         }

@@ -16,10 +16,12 @@
 pub mod arm;
 pub mod core;
 pub mod hand;
+pub mod lockstep;
 pub mod scripted;
 mod server;
 pub mod service;
 pub mod stats;
+pub mod view;
 pub mod world;
 
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};

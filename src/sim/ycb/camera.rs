@@ -20,8 +20,8 @@ use crate::render::art::{InterfaceArt, Placed};
 use crate::render::scene::{look_at, Background, Plane, RenderOpts, Renderer, Scene, Texture};
 use crate::render::synth::on_table;
 use crate::sim::glasses::{FrameProducer, SimTime};
+use crate::sim::panda::view::WorldView;
 use crate::sim::panda::world::BLOCK_SIZE;
-use crate::sim::panda::SimHandle;
 
 /// Saving annotated frames: every `every_s` seconds of session, at most `max`.
 pub struct OverlayOpts {
@@ -31,7 +31,7 @@ pub struct OverlayOpts {
 }
 
 pub struct SceneCamera {
-    sim: Arc<SimHandle>,
+    sim: Arc<dyn WorldView>,
     iface: Interface,
     art: InterfaceArt,
     layout: Vec<RigidGroup>,
@@ -83,7 +83,7 @@ fn stencil_plane(s: &Stencil) -> anyhow::Result<Plane> {
 }
 
 pub struct CameraSetup {
-    pub sim: Arc<SimHandle>,
+    pub sim: Arc<dyn WorldView>,
     pub iface: Interface,
     pub cam: CameraModel,
     pub stencil: Stencil,

@@ -15,3 +15,17 @@ pub mod scoring;
 pub mod session;
 pub mod table;
 pub mod user;
+pub mod virtual_gripper;
+pub mod virtual_link;
+pub mod virtual_session;
+
+/// How time passes in a simulated session.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Clock {
+    /// Wall clock: robot and glasses on loopback sockets, the controller's threads.
+    #[default]
+    Real,
+    /// Simulated time: the whole loop in lockstep on one thread, as fast as it computes,
+    /// deterministic for a seed.
+    Virtual,
+}
