@@ -191,3 +191,69 @@ impl RobotLink for VirtualLink {
         Err(LinkError::Disconnected)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::panda::SimConfig;
+
+    fn step(robot: &mut LockstepPanda, link: &mut VirtualLink, dq: Option<&Joints>) -> bool {
+        if let Some(c) = link.take_command() {
+            robot.command(c);
+        }
+        let s = RobotState::decode(robot.tick().expect("connected")).expect("state decodes");
+        link.poll(robot).expect("responses decode");
+        match dq {
+            Some(dq) => link.send(s.message_id, dq).is_ok(),
+            None => true,
+        }
+    }
+
+    #[test]
+    fn a_jerk_reflex_aborts_the_motion_and_recovery_restarts_it() {
+        let mut robot = LockstepPanda::new(&SimConfig::default());
+        let mut link = VirtualLink::new(SetCollisionBehaviorRequest {
+            lower_torque_thresholds_acceleration: [20.0; 7],
+            upper_torque_thresholds_acceleration: [40.0; 7],
+            lower_torque_thresholds_nominal: [20.0; 7],
+            upper_torque_thresholds_nominal: [40.0; 7],
+            lower_force_thresholds_acceleration: [20.0; 6],
+            upper_force_thresholds_acceleration: [40.0; 6],
+            lower_force_thresholds_nominal: [20.0; 6],
+            upper_force_thresholds_nominal: [40.0; 6],
+        });
+        link.connect(&mut robot).unwrap();
+        link.prepare(&mut robot).unwrap();
+        for _ in 0..10 {
+            assert!(step(&mut robot, &mut link, Some(&[0.0; 7])));
+        }
+        assert_eq!(
+            robot.stats.missed_cycles, 1,
+            "only the cycle before the first state"
+        );
+        // A 1 rad/s step in one millisecond breaks the acceleration limits.
+        let jerk = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let mut aborted = false;
+        for _ in 0..5 {
+            if !step(&mut robot, &mut link, Some(&jerk)) {
+                aborted = true;
+                break;
+            }
+        }
+        assert!(aborted, "{:?}", link.motion);
+        assert!(
+            matches!(link.motion, Motion::Ended { status } if status == MoveStatus::ReflexAborted)
+        );
+        assert_eq!(robot.stats.reflexes, 1);
+        link.start_recovery(&mut robot).unwrap();
+        for _ in 0..200 {
+            step(&mut robot, &mut link, None);
+        }
+        assert_eq!(
+            link.recovery.and_then(|r| r.1),
+            Some(AutomaticErrorRecoveryStatus::Success)
+        );
+        link.prepare(&mut robot).unwrap();
+        assert!(step(&mut robot, &mut link, Some(&[0.0; 7])));
+    }
+}
