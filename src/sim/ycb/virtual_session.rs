@@ -442,6 +442,23 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
                         gave_up += 1;
                         say(o, &format!("  user: gave up block {} ({why})", block + 1));
                     }
+                    Event::Step { step, t } if o.verbose => {
+                        let p = w.hand_tcp.translation.vector;
+                        let block = step
+                            .block()
+                            .map_or(String::new(), |b| format!("block {}:", b + 1));
+                        say(
+                            o,
+                            &format!(
+                                "    [{t:6.1} s] {block} {}  tcp ({:.3}, {:.3}, {:.3}) width {:.3}",
+                                step.name(),
+                                p.x,
+                                p.y,
+                                p.z,
+                                w.gripper_width
+                            ),
+                        );
+                    }
                     Event::Step { .. } => {}
                 }
             }
