@@ -1,5 +1,7 @@
 //! The simulator's only IO: sockets, the 1 kHz clock, logging. Everything it decides is
-//! delegated to the sans-IO core ([`PandaCore`]) and services.
+//! delegated to the sans-IO core ([`PandaCore`]) and services. The robot side (FCI :1337)
+//! is here, the gripper side (:1338) in `gripper.rs`, sockets and TCP sessions in
+//! `sockets.rs`.
 //!
 //! Clock: cycle k is due at `t0 + k·1 ms` (absolute deadlines, no drift); between
 //! deadlines the thread sleeps in `ppoll` on its sockets, so commands are read (and
@@ -34,109 +36,13 @@ use super::world::World;
 use super::{Shared, SimConfig};
 use crate::robot::poll;
 
+mod gripper;
+mod sockets;
+
+pub(super) use sockets::Sockets;
+use sockets::{ReadOutcome, Session};
+
 const PERIOD_NS: u64 = 1_000_000;
-
-pub(super) struct Sockets {
-    robot_listener: TcpListener,
-    robot_udp: UdpSocket,
-    gripper_listener: TcpListener,
-    gripper_udp: UdpSocket,
-}
-
-fn bind_err(what: &str, addr: SocketAddr) -> impl FnOnce(io::Error) -> io::Error + '_ {
-    move |e| {
-        io::Error::new(
-            e.kind(),
-            format!("sim-robot: cannot bind {what} {addr}: {e}"),
-        )
-    }
-}
-
-impl Sockets {
-    pub(super) fn bind(ip: IpAddr) -> io::Result<Sockets> {
-        let robot = SocketAddr::new(ip, COMMAND_PORT);
-        let gripper = SocketAddr::new(ip, GRIPPER_PORT);
-        let s = Sockets {
-            robot_listener: TcpListener::bind(robot).map_err(bind_err("robot TCP", robot))?,
-            robot_udp: UdpSocket::bind(robot).map_err(bind_err("robot UDP", robot))?,
-            gripper_listener: TcpListener::bind(gripper)
-                .map_err(bind_err("gripper TCP", gripper))?,
-            gripper_udp: UdpSocket::bind(gripper).map_err(bind_err("gripper UDP", gripper))?,
-        };
-        s.robot_listener.set_nonblocking(true)?;
-        s.robot_udp.set_nonblocking(true)?;
-        s.gripper_listener.set_nonblocking(true)?;
-        s.gripper_udp.set_nonblocking(true)?;
-        Ok(s)
-    }
-}
-
-/// One TCP client (robot or gripper side).
-struct Session {
-    stream: TcpStream,
-    peer: SocketAddr,
-    rx: Vec<u8>,
-    tx: Vec<u8>,
-    /// Where states go, once Connect succeeded.
-    udp_to: Option<SocketAddr>,
-    close_after_flush: bool,
-    /// Gripper requests not answered yet.
-    pending: Vec<(u32, GripperCommand)>,
-}
-
-enum ReadOutcome {
-    Open,
-    Closed,
-}
-
-impl Session {
-    fn new(stream: TcpStream, peer: SocketAddr) -> io::Result<Session> {
-        stream.set_nonblocking(true)?;
-        stream.set_nodelay(true)?;
-        Ok(Session {
-            stream,
-            peer,
-            rx: Vec::with_capacity(4096),
-            tx: Vec::with_capacity(4096),
-            udp_to: None,
-            close_after_flush: false,
-            pending: Vec::new(),
-        })
-    }
-
-    fn read(&mut self) -> ReadOutcome {
-        let mut buf = [0u8; 4096];
-        loop {
-            match self.stream.read(&mut buf) {
-                Ok(0) => return ReadOutcome::Closed,
-                Ok(n) => self.rx.extend_from_slice(&buf[..n]),
-                Err(e) if e.kind() == ErrorKind::WouldBlock => return ReadOutcome::Open,
-                Err(e) if e.kind() == ErrorKind::Interrupted => {}
-                Err(_) => return ReadOutcome::Closed,
-            }
-        }
-    }
-
-    /// Writes what the socket takes; false if the peer is gone.
-    fn flush(&mut self) -> bool {
-        while !self.tx.is_empty() {
-            match self.stream.write(&self.tx) {
-                Ok(0) => return false,
-                Ok(n) => {
-                    self.tx.drain(..n);
-                }
-                Err(e) if e.kind() == ErrorKind::WouldBlock => return true,
-                Err(e) if e.kind() == ErrorKind::Interrupted => {}
-                Err(_) => return false,
-            }
-        }
-        true
-    }
-
-    fn fd(&self) -> RawFd {
-        self.stream.as_raw_fd()
-    }
-}
 
 struct Server {
     cfg: SimConfig,
@@ -345,14 +251,6 @@ impl Server {
         }
     }
 
-    fn accept_gripper(&mut self) {
-        while let Ok((stream, peer)) = self.sockets.gripper_listener.accept() {
-            info!("sim-robot: gripper TCP connection from {peer}");
-            self.stats.gripper_connections += 1;
-            self.gripper = Session::new(stream, peer).ok();
-        }
-    }
-
     fn read_robot(&mut self) {
         let Some(sess) = &mut self.robot else { return };
         if let ReadOutcome::Closed = sess.read() {
@@ -451,98 +349,6 @@ impl Server {
         }
     }
 
-    fn read_gripper(&mut self) {
-        let Some(sess) = &mut self.gripper else {
-            return;
-        };
-        if let ReadOutcome::Closed = sess.read() {
-            info!("sim-robot: gripper client {} disconnected", sess.peer);
-            self.gripper = None;
-            return;
-        }
-        loop {
-            let Some(sess) = &mut self.gripper else {
-                return;
-            };
-            let len = match GripperHeader::frame_len(&sess.rx) {
-                Ok(Some(n)) if n <= sess.rx.len() => n,
-                Ok(_) => return,
-                Err(e) => {
-                    warn!(
-                        "sim-robot: unparsable gripper request from {}: {e}; closing",
-                        sess.peer
-                    );
-                    self.stats.tcp_protocol_errors += 1;
-                    self.gripper = None;
-                    return;
-                }
-            };
-            let msg: Vec<u8> = sess.rx.drain(..len).collect();
-            if sess.udp_to.is_none() {
-                match gp::decode_request::<gp::Connect>(&msg) {
-                    Ok((h, req)) => {
-                        let ok = req.version == GRIPPER_VERSION;
-                        let status = if ok {
-                            GripperConnectStatus::Success
-                        } else {
-                            GripperConnectStatus::IncompatibleLibraryVersion
-                        };
-                        let mut buf = [0u8; 32];
-                        let resp = gp::GripperConnectResponse {
-                            status,
-                            version: GRIPPER_VERSION,
-                        };
-                        if let Ok(n) =
-                            gp::encode_response::<gp::Connect>(h.command_id, &resp, &mut buf)
-                        {
-                            sess.tx.extend_from_slice(&buf[..n]);
-                        }
-                        if ok {
-                            let to = SocketAddr::new(sess.peer.ip(), req.udp_port);
-                            info!(
-                                "sim-robot: gripper client {} connected, states to UDP {to}",
-                                sess.peer
-                            );
-                            sess.udp_to = Some(to);
-                        } else {
-                            warn!(
-                                "sim-robot: refused gripper client {} (version {})",
-                                sess.peer, req.version
-                            );
-                            sess.close_after_flush = true;
-                        }
-                    }
-                    Err(e) => {
-                        warn!(
-                            "sim-robot: expected gripper Connect from {}: {e}; closing",
-                            sess.peer
-                        );
-                        self.gripper = None;
-                        return;
-                    }
-                }
-                continue;
-            }
-            match handle_gripper_request(
-                &mut self.core.world.hand,
-                &msg,
-                &mut sess.pending,
-                &mut sess.tx,
-            ) {
-                Ok((c, id)) => info!("sim-robot: gripper {c} #{id} started"),
-                Err(e) => {
-                    warn!(
-                        "sim-robot: bad gripper request from {}: {e}; closing",
-                        sess.peer
-                    );
-                    self.stats.tcp_protocol_errors += 1;
-                    self.gripper = None;
-                    return;
-                }
-            }
-        }
-    }
-
     /// Drains the robot UDP socket: the newest valid command from the client wins.
     fn read_commands(&mut self) {
         let mut buf = [0u8; 2048];
@@ -609,31 +415,6 @@ impl Server {
         if self.sockets.robot_udp.send_to(&self.state_buf, to).is_ok() {
             self.stats.states_sent += 1;
             self.last_sent = Some((self.core.now_ms, Instant::now(), false));
-        }
-    }
-
-    fn send_gripper_state(&mut self) {
-        if !self
-            .core
-            .now_ms
-            .is_multiple_of(self.cfg.gripper_period_ms.max(1))
-        {
-            return;
-        }
-        let Some(to) = self.gripper.as_ref().and_then(|s| s.udp_to) else {
-            return;
-        };
-        let hand = &self.core.world.hand;
-        let st = GripperState {
-            message_id: self.core.now_ms as u32,
-            width: hand.width,
-            max_width: hand.max_width,
-            is_grasped: hand.grasped,
-            temperature: hand.temperature,
-        };
-        let mut buf = [0u8; GripperState::WIRE_LEN];
-        if st.encode(&mut buf).is_ok() {
-            let _ = self.sockets.gripper_udp.send_to(&buf, to);
         }
     }
 
