@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use dgui::feedback::lights::Lights;
 use dgui::feedback::{ActivationKind, Cue};
 use dgui_rt::mode::{EStopReason, Mode};
+use dgui_rt::time::monotonic_now;
 
 fn scratch(tag: &str) -> PathBuf {
     let p = PathBuf::from(format!("/tmp/dgui-t-lights-{tag}-{}", std::process::id()));
@@ -32,7 +33,7 @@ fn reap_until(l: &mut Lights, done: impl Fn(&Lights) -> bool) {
             "timed out: {:?}",
             l.stats
         );
-        l.reap(Instant::now());
+        l.reap(monotonic_now());
         std::thread::sleep(Duration::from_millis(10));
     }
 }
@@ -58,7 +59,7 @@ fn each_cue_runs_the_program_with_its_arguments() {
         Cue::ConfirmPending,
     ];
     for c in &cues {
-        l.fire(c, Instant::now());
+        l.fire(c, monotonic_now());
         // One at a time, so the file's line order is the cue order.
         reap_until(&mut l, |l| l.running() == 0);
     }
@@ -84,7 +85,7 @@ fn fire_returns_without_waiting_and_a_hanging_program_is_killed() {
     let prog = script(&dir, "exec sleep 30");
     let mut l = Lights::new(&prog, Duration::from_millis(200));
     let t0 = Instant::now();
-    l.fire(&Cue::Refused, Instant::now());
+    l.fire(&Cue::Refused, monotonic_now());
     assert!(
         t0.elapsed() < Duration::from_secs(5),
         "fire waited for the child"
@@ -99,7 +100,7 @@ fn runs_that_pile_up_are_capped() {
     let dir = scratch("cap");
     let prog = script(&dir, "exec sleep 30");
     let mut l = Lights::new(&prog, Duration::from_secs(60));
-    let now = Instant::now();
+    let now = monotonic_now();
     for _ in 0..(dgui::feedback::lights::MAX_RUNNING + 3) {
         l.fire(&Cue::Refused, now);
     }
@@ -117,7 +118,7 @@ fn a_missing_program_is_skipped_and_the_loop_goes_on() {
         Duration::from_secs(1),
     );
     for _ in 0..3 {
-        l.fire(&Cue::Refused, Instant::now());
+        l.fire(&Cue::Refused, monotonic_now());
     }
     assert_eq!((l.stats.started, l.stats.skipped), (0, 3));
     assert_eq!(l.running(), 0);
@@ -128,7 +129,7 @@ fn a_failing_program_is_counted() {
     let dir = scratch("fail");
     let prog = script(&dir, "exit 3");
     let mut l = Lights::new(&prog, Duration::from_secs(5));
-    l.fire(&Cue::Confirmed, Instant::now());
+    l.fire(&Cue::Confirmed, monotonic_now());
     reap_until(&mut l, |l| l.running() == 0);
     assert_eq!(l.stats.exited_failed, 1);
 }

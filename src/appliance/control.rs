@@ -12,6 +12,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use dgui_rt::health::Health;
+use dgui_rt::time::SharedClock;
 use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
 use tokio::net::{UnixListener, UnixStream};
 use tokio::sync::{watch, Semaphore};
@@ -36,6 +37,8 @@ pub struct ControlState {
     pub commands: Arc<dyn CommandSink>,
     pub host: Arc<crate::contract::host_requests::HostRequests>,
     pub debug: Option<Arc<dyn DebugControl>>,
+    /// The idle timeout, the accept back-off and the wait for a mode change run on it.
+    pub clock: SharedClock,
 }
 
 /// The bound socket, before any runtime exists: `dgui run` binds it before starting the RT
@@ -138,7 +141,8 @@ impl ControlServer {
                     }
                     Err(e) => {
                         tracing::warn!("control socket accept: {e}");
-                        tokio::time::sleep(Duration::from_millis(100)).await;
+                        let back_off = Duration::from_millis(100).into();
+                        super::clock_wait::sleep(&*state.clock, back_off).await;
                     }
                 },
             }
@@ -168,19 +172,21 @@ async fn client(stream: UnixStream, state: ControlState, mut shutdown: watch::Re
     loop {
         line.clear();
         let mut limited = (&mut rd).take(proto::MAX_LINE as u64 + 1);
+        let idle_at = state.clock.deadline(IDLE.into());
+        let read = limited.read_line(&mut line);
         let next = tokio::select! {
             _ = shutdown.changed() => return,
-            n = tokio::time::timeout(IDLE, limited.read_line(&mut line)) => n,
+            n = super::clock_wait::timeout_at(&*state.clock, idle_at, read) => n,
         };
         // A garbled or oversized request closes the connection after its error reply.
         let (reply, close) = match next {
-            Err(_) | Ok(Ok(0)) => return,
-            Ok(Err(_)) => (proto::error_reply("request is not UTF-8 text"), true),
-            Ok(Ok(_)) if !line.ends_with('\n') && line.len() > proto::MAX_LINE => (
+            None | Some(Ok(0)) => return,
+            Some(Err(_)) => (proto::error_reply("request is not UTF-8 text"), true),
+            Some(Ok(_)) if !line.ends_with('\n') && line.len() > proto::MAX_LINE => (
                 proto::error_reply(&format!("request longer than {} bytes", proto::MAX_LINE)),
                 true,
             ),
-            Ok(Ok(_)) => (answer(&line, &state, &who).await, false),
+            Some(Ok(_)) => (answer(&line, &state, &who).await, false),
         };
         if wr.write_all(format!("{reply}\n").as_bytes()).await.is_err() || close {
             return;
@@ -203,10 +209,11 @@ pub async fn answer(line: &str, state: &ControlState, who: &str) -> String {
                 return proto::error_reply(e.message());
             }
             tracing::info!("control: {name} from {who} (mode {})", before.name());
-            let deadline = tokio::time::Instant::now() + MODE_WAIT;
+            let clock = &*state.clock;
+            let deadline = clock.deadline(MODE_WAIT.into());
             let mut now_mode = state.health.mode();
-            while now_mode == before && tokio::time::Instant::now() < deadline {
-                tokio::time::sleep(Duration::from_millis(5)).await;
+            while now_mode == before && clock.now() < deadline {
+                super::clock_wait::sleep(clock, Duration::from_millis(5).into()).await;
                 now_mode = state.health.mode();
             }
             serde_json::to_string(&proto::CommandReply {

@@ -1,5 +1,6 @@
 //! The service: validated configuration, systemd integration, supervisor, control socket.
 
+pub mod clock_wait;
 pub mod control;
 pub mod logging;
 pub mod notify;

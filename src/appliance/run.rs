@@ -12,9 +12,10 @@
 use std::process::ExitCode;
 use std::sync::mpsc;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use dgui_rt::health::Health;
+use dgui_rt::time::{Clock, Instant, MonotonicClock, SharedClock};
 use tokio::sync::watch;
 
 use super::control::{ControlServer, ControlState};
@@ -30,7 +31,7 @@ use crate::contract::vision_health::VisionHealth;
 /// `RestartPreventExitStatus=` keeps systemd from restarting into the same mistake.
 pub const EXIT_CONFIG: u8 = 78;
 
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct RunOptions {
     /// The RT heartbeat must move within this time after start.
     pub startup_timeout: Duration,
@@ -39,6 +40,22 @@ pub struct RunOptions {
     pub rt_stale: Duration,
     pub vision_stale: Duration,
     pub status_every: Duration,
+    /// The one clock of the service: the supervisor, the control socket and the stop
+    /// budget read time on it. CLOCK_MONOTONIC unless a simulation or a test owns time.
+    pub clock: SharedClock,
+}
+
+impl std::fmt::Debug for RunOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOptions")
+            .field("startup_timeout", &self.startup_timeout)
+            .field("stop_budget", &self.stop_budget)
+            .field("rt_stale", &self.rt_stale)
+            .field("vision_stale", &self.vision_stale)
+            .field("status_every", &self.status_every)
+            .field("clock", &self.clock.now())
+            .finish()
+    }
 }
 
 impl Default for RunOptions {
@@ -49,6 +66,7 @@ impl Default for RunOptions {
             rt_stale: Duration::from_millis(500),
             vision_stale: Duration::from_millis(2000),
             status_every: Duration::from_secs(1),
+            clock: Arc::new(MonotonicClock),
         }
     }
 }
@@ -150,6 +168,7 @@ pub fn run(
             commands: commands.clone(),
             host: host.clone(),
             debug,
+            clock: opts.clock.clone(),
         };
         let mut tasks = vec![(
             "control",
@@ -191,6 +210,7 @@ pub fn run(
             gate,
             startup_timeout: opts.startup_timeout,
             status_every: opts.status_every,
+            clock: opts.clock.clone(),
         };
         let mut sup_task = tokio::spawn(sup.run(sd_rx.clone()));
 
@@ -209,7 +229,7 @@ pub fn run(
                 }
             }
         };
-        t_stop.set(Some(Instant::now()));
+        t_stop.set(Some(opts.clock.now()));
         say("STOPPING=1");
         say(&notify::status_assignment(&format!(
             "stopping: {}",
@@ -233,7 +253,9 @@ pub fn run(
                 }
             }
         };
-        if tokio::time::timeout(hooks_budget, wait_all).await.is_err() {
+        let hooks_by = opts.clock.deadline(hooks_budget.into());
+        let waited = super::clock_wait::timeout_at(&*opts.clock, hooks_by, wait_all).await;
+        if waited.is_none() {
             tracing::warn!(
                 "service tasks did not finish within {} ms",
                 hooks_budget.as_millis()
@@ -242,10 +264,12 @@ pub fn run(
         end
     });
     if t_stop.get().is_none() {
-        t_stop.set(Some(Instant::now()));
+        t_stop.set(Some(opts.clock.now()));
         say("STOPPING=1");
     }
-    let used = t_stop.get().map_or(Duration::ZERO, |t| t.elapsed());
+    let used = t_stop
+        .get()
+        .map_or(Duration::ZERO, |t| opts.clock.since(t).as_std());
     let rt_clean = stop_rt(rt, opts.stop_budget.saturating_sub(used));
     runtime.shutdown_timeout(Duration::from_millis(200));
     match (&end, rt_clean) {

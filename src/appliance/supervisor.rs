@@ -6,6 +6,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use dgui_rt::health::Health;
+use dgui_rt::time::SharedClock;
 use tokio::sync::watch;
 
 use super::notify::Notifier;
@@ -22,6 +23,9 @@ pub struct Supervisor {
     pub startup_timeout: Duration,
     /// STATUS= is refreshed at most this often unless the verdict or mode changes.
     pub status_every: Duration,
+    /// Everything the supervisor times — its tick, the start-up timeout, the gate's
+    /// staleness windows, STATUS= refreshes — is read on this clock.
+    pub clock: SharedClock,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -58,20 +62,26 @@ impl Supervisor {
 
     /// Runs until shutdown or a fatal condition.
     pub async fn run(self, mut shutdown: watch::Receiver<bool>) -> SupervisorExit {
-        let start = tokio::time::Instant::now();
-        let now_rt = || dgui_rt::time::Instant::from_micros(start.elapsed().as_micros() as u64);
-        let mut gate = WatchdogGate::new(self.gate, now_rt());
+        let clock = self.clock.clone();
+        let start = clock.now();
+        let tick = self.tick().into();
+        let startup_timeout = self.startup_timeout.into();
+        let status_every = self.status_every.into();
+        let mut gate = WatchdogGate::new(self.gate, start);
         let mut ready_sent = false;
-        let mut interval = tokio::time::interval(self.tick());
-        interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        // The first tick at once, then one `tick` after the previous one was handled (a
+        // late tick delays the next, as tokio's `MissedTickBehavior::Delay` did).
+        let mut next_tick = start;
         let mut last_verdict = None;
         let mut last_line = String::new();
-        let mut last_status_at: Option<tokio::time::Instant> = None;
+        let mut last_status_at = None;
         let mut last_mode = None;
         let mut warned = false;
         loop {
             tokio::select! {
-                _ = interval.tick() => {}
+                _ = super::clock_wait::sleep_until(&*clock, next_tick) => {
+                    next_tick = clock.deadline(tick);
+                }
                 r = shutdown.changed() => {
                     if r.is_err() || *shutdown.borrow() {
                         return SupervisorExit::Shutdown;
@@ -87,7 +97,7 @@ impl Supervisor {
                     vision_heartbeat: snap.vision_heartbeat,
                     vision_idle: snap.vision_idle,
                 },
-                now_rt(),
+                clock.now(),
             );
             if last_verdict != Some(out.verdict) {
                 log_verdict(out.verdict, &snap);
@@ -107,18 +117,18 @@ impl Supervisor {
                 tracing::info!("ready: {line}");
                 ready_sent = true;
                 last_line = line;
-                last_status_at = Some(tokio::time::Instant::now());
+                last_status_at = Some(clock.now());
             }
             if out.ping {
                 self.send("WATCHDOG=1", &mut warned);
             }
             let line = status_line(&snap, out.verdict);
             let important = last_verdict != Some(out.verdict) || last_mode != Some(snap.mode);
-            let stale = last_status_at.is_none_or(|t| t.elapsed() >= self.status_every);
+            let stale = last_status_at.is_none_or(|t| clock.since(t) >= status_every);
             if line != last_line && (important || stale) {
                 self.send(&super::notify::status_assignment(&line), &mut warned);
                 last_line = line;
-                last_status_at = Some(tokio::time::Instant::now());
+                last_status_at = Some(clock.now());
             }
             if last_mode.is_some() && last_mode != Some(snap.mode) {
                 tracing::info!("mode {}", snap.mode.name());
@@ -127,7 +137,7 @@ impl Supervisor {
             last_verdict = Some(out.verdict);
             match out.verdict {
                 Verdict::RtStopped => return SupervisorExit::RtStopped,
-                Verdict::Starting if start.elapsed() > self.startup_timeout => {
+                Verdict::Starting if clock.since(start) > startup_timeout => {
                     return SupervisorExit::StartupTimeout
                 }
                 _ => {}
@@ -151,5 +161,49 @@ fn log_verdict(v: Verdict, s: &Snapshot) {
             "vision pipeline stalled at heartbeat {}: watchdog pings stopped",
             s.vision_heartbeat
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dgui_rt::time::{Duration as RtDuration, SimClock};
+
+    /// The start-up timeout is kept on the supervisor's clock: on a `SimClock` it fires when
+    /// simulated time passes it, never on its own, and 15 simulated seconds cost a few
+    /// real ticks.
+    #[test]
+    fn startup_timeout_follows_a_sim_clock() {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_time()
+            .build()
+            .unwrap();
+        let clock = SimClock::new();
+        let sup = Supervisor {
+            notifier: None,
+            health: Arc::new(Health::new()),
+            vision: Arc::new(VisionHealth::new()),
+            gate: GateSettings::default(),
+            startup_timeout: Duration::from_secs(15),
+            status_every: Duration::from_secs(1),
+            clock: Arc::new(clock.clone()),
+        };
+        let (_sd_tx, sd_rx) = watch::channel(false);
+        rt.block_on(async move {
+            let task = tokio::spawn(sup.run(sd_rx));
+            let settle = || tokio::time::sleep(super::super::clock_wait::SLICE * 4);
+            settle().await;
+            assert!(!task.is_finished(), "no simulated time has passed");
+            // The RT heartbeat never moves (no engine), but 15 s have not passed yet.
+            clock.advance(RtDuration::from_millis(14_900));
+            settle().await;
+            assert!(!task.is_finished(), "14.9 simulated s < the 15 s start-up timeout");
+            clock.advance(RtDuration::from_millis(200));
+            let exit = tokio::time::timeout(std::time::Duration::from_secs(10), task)
+                .await
+                .expect("the supervisor noticed simulated time passing")
+                .unwrap();
+            assert_eq!(exit, SupervisorExit::StartupTimeout);
+        });
     }
 }

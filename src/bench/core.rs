@@ -2,6 +2,8 @@
 //! 1 kHz sub-step (rate limiter + fast force check), over an ideal plant.
 
 use std::process::ExitCode;
+// Allow-listed in tools/check-time.py: one executive tick takes a few µs, and the figure is
+// this process's own wall time at nanosecond resolution, finer than the clock's µs.
 use std::time::Instant as StdInstant;
 
 use dgui_rt::executive::{ExecConfig, Executive, RobotInput};

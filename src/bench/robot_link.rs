@@ -5,7 +5,9 @@
 
 use std::net::IpAddr;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::{Clock, Duration as RtDuration};
 
 use serde_json::json;
 
@@ -70,20 +72,22 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     let mut client_us = RttHistogram::default();
     let mut total_client = RttHistogram::default();
     let mut total_rtt = RttHistogram::default();
-    let t_end = Instant::now() + Duration::from_secs_f64(a.seconds);
-    let mut t_window = Instant::now() + Duration::from_secs_f64(a.window);
+    // Run length, windows and the client's own time per cycle, all on the client's clock.
+    let clock = *c.clock();
+    let t_end = clock.deadline(RtDuration::from_secs_f64(a.seconds));
+    let mut t_window = clock.deadline(RtDuration::from_secs_f64(a.window));
     let (mut reflexes, mut cycles) = (0u64, 0u64);
     let base_counters = c.counters();
     let base_link = sim.world().link;
     let mut win_counters = base_counters;
     let mut win_link = base_link;
     let mut windows = 0u32;
-    while Instant::now() < t_end {
+    while clock.now() < t_end {
         let s = *c.recv_state()?;
-        let t_in = Instant::now();
+        let t_in = clock.now();
         match c.send_command(&RobotCommand::joint_velocity(s.message_id, [0.0; 7])) {
             Ok(()) => {
-                client_us.record(t_in.elapsed().as_micros() as u64);
+                client_us.record(clock.since(t_in).as_micros());
                 cycles += 1;
             }
             Err(LinkError::MotionAborted { .. })
@@ -97,7 +101,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
             }
             Err(e) => return Err(e.into()),
         }
-        if Instant::now() >= t_window {
+        if clock.now() >= t_window {
             let rtt = sim.rtt();
             sim.clear_rtt();
             let k = c.counters();
@@ -119,7 +123,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
             win_counters = k;
             win_link = link;
             windows += 1;
-            t_window += Duration::from_secs_f64(a.window);
+            t_window += RtDuration::from_secs_f64(a.window);
         }
     }
     let rtt = sim.rtt();

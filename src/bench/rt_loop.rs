@@ -13,7 +13,7 @@ use dgui_rt::health::Health;
 use dgui_rt::intent::{Action, Intent};
 use dgui_rt::kinematics::Joints;
 use dgui_rt::runner::{self, monotonic_now, LinkError, RobotLink, RtSettings, Ticker};
-use dgui_rt::time::{Duration as RtDuration, Instant};
+use dgui_rt::time::{Clock, Duration as RtDuration, Instant};
 
 use crate::exec::fci_link::{collision_from_config, FciLink};
 use crate::robot::fci_client::ConnectOptions;
@@ -139,13 +139,14 @@ fn run_loop(
     let s2 = stop.clone();
     // A user holding still and then sweeping: the servo works every control step.
     let feeder = std::thread::spawn(move || {
-        let t0 = std::time::Instant::now();
+        let clock = dgui_rt::time::MonotonicClock;
+        let t0 = clock.now();
         let mut seq = 0;
-        std::thread::sleep(Duration::from_millis(50));
+        clock.sleep(RtDuration::from_millis(50));
         atx.push(Action::Arm);
-        while t0.elapsed() < Duration::from_secs(secs) {
+        while clock.since(t0) < RtDuration::from_secs(secs) {
             seq += 1;
-            let t = t0.elapsed().as_secs_f64();
+            let t = clock.since(t0).as_secs_f64();
             let v = if seq < 10 {
                 [0.0; 3]
             } else {
@@ -153,12 +154,12 @@ fn run_loop(
             };
             itx.push(Intent {
                 seq,
-                stamp: monotonic_now(),
+                stamp: clock.now(),
                 v,
                 action: Action::None,
                 tracking: true,
             });
-            std::thread::sleep(Duration::from_millis(20));
+            clock.sleep(RtDuration::from_millis(20));
         }
         s2.store(true, Ordering::Release);
     });

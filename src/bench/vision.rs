@@ -5,6 +5,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
+// Allow-listed in tools/check-time.py: render/detect times are this process's own wall
+// time set beside its CPU time (`cpu_ms`); they measure the bench, not the system's time.
 use std::time::Instant as WallClock;
 
 use anyhow::Result;

@@ -2,7 +2,9 @@
 
 use std::net::IpAddr;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::{Clock, MonotonicClock};
 
 use crate::sim::glasses::{ArucoFrames, ScriptedGaze, SimGlasses, SimGlassesConfig, SimVideo};
 
@@ -96,12 +98,14 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         sim.local_addr(),
         a.video
     );
-    let start = Instant::now();
+    // The command line is where the one production clock is chosen.
+    let clock = MonotonicClock;
+    let start = clock.now();
     let mut gone = false;
-    let mut last_report = Instant::now();
+    let mut last_report = clock.now();
     loop {
-        std::thread::sleep(Duration::from_millis(100));
-        let t = start.elapsed().as_secs_f64();
+        clock.sleep(Duration::from_millis(100).into());
+        let t = clock.since(start).as_secs_f64();
         if a.duration.is_some_and(|d| t >= d) {
             break;
         }
@@ -114,8 +118,8 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
                 eprintln!("sim-glasses: {}", if gone { "vanished" } else { "back" });
             }
         }
-        if last_report.elapsed() >= Duration::from_secs(10) {
-            last_report = Instant::now();
+        if clock.since(last_report) >= Duration::from_secs(10).into() {
+            last_report = clock.now();
             let s = sim.stats();
             eprintln!(
                 "sim-glasses: peers data {} video {}; sent gaze {} sync {} ts-datagrams {}; frames {}",

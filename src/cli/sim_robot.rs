@@ -2,7 +2,9 @@
 
 use std::net::IpAddr;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::{Clock, MonotonicClock};
 
 use crate::sim::panda::{SimConfig, SimPanda};
 
@@ -86,14 +88,15 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         ..SimConfig::default()
     };
     let handle = SimPanda::spawn(cfg)?;
-    let start = Instant::now();
+    let clock = MonotonicClock;
+    let start = clock.now();
     while handle.is_running() {
         if a.seconds
-            .is_some_and(|s| start.elapsed().as_secs_f64() >= s)
+            .is_some_and(|s| clock.since(start).as_secs_f64() >= s)
         {
             break;
         }
-        std::thread::sleep(Duration::from_millis(100));
+        clock.sleep(Duration::from_millis(100).into());
     }
     let w = handle.world();
     eprintln!(

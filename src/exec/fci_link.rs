@@ -4,7 +4,7 @@
 
 use std::net::{IpAddr, ToSocketAddrs};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::Context;
 use dgui_rt::executive::RobotInput;
@@ -12,6 +12,7 @@ use dgui_rt::fci::{MoveControllerMode, MoveMotionGeneratorMode, RobotCommand, Ro
 use dgui_rt::health::Health;
 use dgui_rt::kinematics::Joints;
 use dgui_rt::runner::{LinkError as RtLinkError, RobotLink};
+use dgui_rt::time::{Clock, MonotonicClock, SharedClock};
 
 use super::engine::LinkFactory;
 use crate::config::Config;
@@ -21,8 +22,10 @@ use crate::config::CollisionConfig;
 use crate::robot::error::LinkError;
 use crate::robot::fci_client::{ConnectOptions, FciClient};
 
-pub struct FciLink {
-    client: FciClient,
+/// Generic over the client's clock like [`FciClient`] (it is the RT thread's link); plain
+/// `FciLink` is on CLOCK_MONOTONIC.
+pub struct FciLink<C: Clock = MonotonicClock> {
+    client: FciClient<C>,
     /// Back-off for `restore`, doubled per failure up to 200 ms: the RT loop beats its
     /// heartbeat between attempts, and the watchdog must keep seeing it (the service stays
     /// up and reports the lost robot instead of being restarted by systemd).
@@ -73,7 +76,19 @@ impl FciLink {
         opts: &ConnectOptions,
         collision: SetCollisionBehaviorRequest,
     ) -> Result<FciLink, LinkError> {
-        let client = FciClient::connect(ip, opts)?;
+        FciLink::open_with_clock(ip, opts, collision, MonotonicClock)
+    }
+}
+
+impl<C: Clock + Clone> FciLink<C> {
+    /// [`FciLink::open`] with the client's timeouts and the restore back-off on `clock`.
+    pub fn open_with_clock(
+        ip: IpAddr,
+        opts: &ConnectOptions,
+        collision: SetCollisionBehaviorRequest,
+        clock: C,
+    ) -> Result<FciLink<C>, LinkError> {
+        let client = FciClient::connect_with_clock(ip, opts, clock)?;
         let mut l = FciLink {
             client,
             backoff: Duration::from_millis(50),
@@ -95,12 +110,12 @@ impl FciLink {
         Ok(())
     }
 
-    pub fn client(&self) -> &FciClient {
+    pub fn client(&self) -> &FciClient<C> {
         &self.client
     }
 }
 
-impl RobotLink for FciLink {
+impl<C: Clock + Clone> RobotLink for FciLink<C> {
     fn recv(&mut self) -> Result<RobotInput, RtLinkError> {
         self.client.recv_state().map(to_input).map_err(map)
     }
@@ -116,7 +131,7 @@ impl RobotLink for FciLink {
     }
 
     fn restore(&mut self) -> Result<Joints, RtLinkError> {
-        std::thread::sleep(self.backoff);
+        self.client.clock().sleep(self.backoff.into());
         let r = (|| {
             let alive = self.client.recv_state().is_ok();
             if alive && self.client.is_moving() {
@@ -141,7 +156,20 @@ impl RobotLink for FciLink {
     }
 }
 
+/// Connects the FCI link on CLOCK_MONOTONIC (the production factory);
+/// [`FciFactory::with_clock`] makes one whose link and retry loop run on another clock.
 pub struct FciFactory;
+
+impl FciFactory {
+    pub fn with_clock(clock: SharedClock) -> FciFactoryOn {
+        FciFactoryOn { clock }
+    }
+}
+
+/// [`FciFactory`] on a given clock.
+pub struct FciFactoryOn {
+    clock: SharedClock,
+}
 
 impl LinkFactory for FciFactory {
     fn name(&self) -> &'static str {
@@ -154,49 +182,75 @@ impl LinkFactory for FciFactory {
         health: &Health,
         stop: &AtomicBool,
     ) -> anyhow::Result<Box<dyn RobotLink>> {
-        let ip = (cfg.robot.address.as_str(), 0)
-            .to_socket_addrs()
-            .with_context(|| format!("robot.address {:?}", cfg.robot.address))?
-            .next()
-            .context("robot.address resolves to nothing")?
-            .ip();
-        let opts = ConnectOptions {
-            connect_timeout: Duration::from_millis(200),
-            state_timeout: Duration::from_millis(cfg.robot.link_timeout_ms.max(2)),
-            ..ConnectOptions::default()
-        };
-        let mut backoff = Duration::from_millis(100);
-        let mut last_log = Instant::now() - Duration::from_secs(60);
-        loop {
-            if stop.load(Ordering::Acquire) {
-                anyhow::bail!("stopped before the robot was reached");
-            }
-            match FciLink::open(ip, &opts, collision_from_config(&cfg.robot.collision)) {
-                Ok(l) => {
-                    tracing::info!(
-                        "robot {ip}: connected (FCI server version {}), motion started",
-                        l.client.server_version()
-                    );
-                    health.robot_link.store(true, Ordering::Release);
-                    return Ok(Box::new(l));
-                }
-                Err(e @ LinkError::IncompatibleVersion { .. }) => {
-                    return Err(anyhow::anyhow!("{e}"))
-                }
-                Err(e) => {
-                    if last_log.elapsed() > Duration::from_secs(10) {
-                        tracing::warn!("robot {ip} unreachable ({e}); retrying");
-                        last_log = Instant::now();
-                    }
-                }
-            }
-            // Keep the watchdog fed while we wait: the loop is alive, the robot is not.
-            let until = Instant::now() + backoff;
-            while Instant::now() < until {
-                health.beat();
-                std::thread::sleep(Duration::from_millis(50));
-            }
-            backoff = (backoff * 2).min(Duration::from_secs(2));
+        connect_link(MonotonicClock, cfg, health, stop)
+    }
+}
+
+impl LinkFactory for FciFactoryOn {
+    fn name(&self) -> &'static str {
+        "fci"
+    }
+
+    fn connect(
+        &mut self,
+        cfg: &Config,
+        health: &Health,
+        stop: &AtomicBool,
+    ) -> anyhow::Result<Box<dyn RobotLink>> {
+        connect_link(self.clock.clone(), cfg, health, stop)
+    }
+}
+
+fn connect_link<C: Clock + Clone + 'static>(
+    clock: C,
+    cfg: &Config,
+    health: &Health,
+    stop: &AtomicBool,
+) -> anyhow::Result<Box<dyn RobotLink>> {
+    let ip = (cfg.robot.address.as_str(), 0)
+        .to_socket_addrs()
+        .with_context(|| format!("robot.address {:?}", cfg.robot.address))?
+        .next()
+        .context("robot.address resolves to nothing")?
+        .ip();
+    let opts = ConnectOptions {
+        connect_timeout: Duration::from_millis(200),
+        state_timeout: Duration::from_millis(cfg.robot.link_timeout_ms.max(2)),
+        ..ConnectOptions::default()
+    };
+    let mut backoff = Duration::from_millis(100);
+    let mut last_log = None;
+    loop {
+        if stop.load(Ordering::Acquire) {
+            anyhow::bail!("stopped before the robot was reached");
         }
+        let collision = collision_from_config(&cfg.robot.collision);
+        match FciLink::open_with_clock(ip, &opts, collision, clock.clone()) {
+            Ok(l) => {
+                tracing::info!(
+                    "robot {ip}: connected (FCI server version {}), motion started",
+                    l.client.server_version()
+                );
+                health.robot_link.store(true, Ordering::Release);
+                return Ok(Box::new(l));
+            }
+            Err(e @ LinkError::IncompatibleVersion { .. }) => {
+                return Err(anyhow::anyhow!("{e}"))
+            }
+            Err(e) => {
+                let quiet = Duration::from_secs(10).into();
+                if last_log.is_none_or(|t| clock.since(t) > quiet) {
+                    tracing::warn!("robot {ip} unreachable ({e}); retrying");
+                    last_log = Some(clock.now());
+                }
+            }
+        }
+        // Keep the watchdog fed while we wait: the loop is alive, the robot is not.
+        let until = clock.deadline(backoff.into());
+        while clock.now() < until {
+            health.beat();
+            clock.sleep(dgui_rt::time::Duration::from_millis(50));
+        }
+        backoff = (backoff * 2).min(Duration::from_secs(2));
     }
 }

@@ -5,7 +5,9 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::{Clock, MonotonicClock, SharedClock};
 
 use tokio::task::JoinHandle;
 
@@ -47,6 +49,9 @@ pub struct FeedbackHook {
     rx: CueRx,
     sound: Option<SoundFactory>,
     stats: Arc<FeedbackStats>,
+    /// The poll pacing, the cue rate gate, the light timeouts and the sound device's
+    /// retry back-off run on this clock.
+    clock: SharedClock,
 }
 
 impl FeedbackHook {
@@ -61,7 +66,14 @@ impl FeedbackHook {
             rx,
             sound: None,
             stats: Arc::new(FeedbackStats::default()),
+            clock: Arc::new(MonotonicClock),
         }
+    }
+
+    /// Runs the loop on `clock` instead of CLOCK_MONOTONIC.
+    pub fn with_clock(mut self, clock: SharedClock) -> Self {
+        self.clock = clock;
+        self
     }
 
     /// Plays through `make(config)` instead of ALSA (tests, other outputs). Only used when
@@ -95,12 +107,15 @@ fn run(hook: FeedbackHook, ctx: HookContext) -> anyhow::Result<()> {
         mut rx,
         sound,
         stats,
+        clock,
     } = hook;
     let cfg = ctx.config.feedback.clone();
     let player = if cfg.sound {
         let s = match sound {
             Some(make) => make(&cfg),
-            None => Box::new(AlsaSound::new(&cfg.device, cfg.rate_hz, cfg.volume)),
+            None => Box::new(
+                AlsaSound::new(&cfg.device, cfg.rate_hz, cfg.volume).with_clock(clock.clone()),
+            ),
         };
         match Player::spawn(s) {
             Ok(p) => {
@@ -137,7 +152,7 @@ fn run(hook: FeedbackHook, ctx: HookContext) -> anyhow::Result<()> {
     );
 
     while !*ctx.shutdown.borrow() {
-        let now = Instant::now();
+        let now = clock.now();
         let mut handle = |cue: Cue| {
             stats.cues.fetch_add(1, Ordering::Relaxed);
             if !cfg.cues.contains(&cue.class()) {
@@ -186,7 +201,7 @@ fn run(hook: FeedbackHook, ctx: HookContext) -> anyhow::Result<()> {
                 .store(l.stats.started, Ordering::Relaxed);
             stats.lights_killed.store(l.stats.killed, Ordering::Relaxed);
         }
-        std::thread::sleep(POLL);
+        clock.sleep(POLL.into());
     }
 
     if let Some(p) = player {

@@ -8,6 +8,7 @@ use std::fmt;
 
 use alsa::pcm::{Access, Format, HwParams, State, PCM};
 use alsa::{Direction, ValueOr};
+use dgui_rt::time::{Clock, Duration, MonotonicClock};
 
 /// What was being done when ALSA said no.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -121,6 +122,16 @@ impl AlsaPcm {
     /// what is queued is dropped). The PCM is non-blocking: waits are bounded polls, so a
     /// stop is seen within one period even while the device's buffer is full or draining.
     pub fn play(&mut self, samples: &[i16], stop: &dyn Fn() -> bool) -> Result<Played, AlsaError> {
+        self.play_on(samples, stop, &MonotonicClock)
+    }
+
+    /// [`AlsaPcm::play`] with the wait for the final drain timed on `clock`.
+    pub fn play_on<C: Clock + ?Sized>(
+        &mut self,
+        samples: &[i16],
+        stop: &dyn Fn() -> bool,
+        clock: &C,
+    ) -> Result<Played, AlsaError> {
         let device = self.device.clone();
         let err = |e: alsa::Error| AlsaError {
             stage: Stage::Write,
@@ -168,10 +179,10 @@ impl AlsaPcm {
                 Ok(()) => {}
                 Err(e) if e.errno() == libc::EAGAIN => {
                     // Draining in the background; its length is bounded by the buffer.
-                    let limit = std::time::Duration::from_micros(u64::from(BUFFER_US) * 3);
-                    let t0 = std::time::Instant::now();
+                    let limit = Duration::from_micros(u64::from(BUFFER_US) * 3);
+                    let t0 = clock.now();
                     while self.pcm.state() == State::Draining {
-                        if stop() || t0.elapsed() > limit {
+                        if stop() || clock.since(t0) > limit {
                             self.pcm.drop().map_err(err)?;
                             return Ok(if stop() {
                                 Played::Interrupted
@@ -179,7 +190,7 @@ impl AlsaPcm {
                                 Played::Done
                             });
                         }
-                        std::thread::sleep(std::time::Duration::from_millis(period_ms.min(5)));
+                        clock.sleep(Duration::from_millis(period_ms.min(5)));
                     }
                 }
                 Err(e) => {

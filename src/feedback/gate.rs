@@ -5,7 +5,7 @@
 //! Sans-IO: time comes in as an argument.
 
 use std::collections::VecDeque;
-use std::time::{Duration, Instant};
+use dgui_rt::time::{Duration, Instant};
 
 use super::cues::Cue;
 
@@ -45,7 +45,7 @@ impl Gate {
     /// The cue to start now, if any.
     pub fn pop(&mut self, now: Instant) -> Option<Cue> {
         while let Some(t) = self.started.front() {
-            if now.saturating_duration_since(*t) >= WINDOW {
+            if now.saturating_since(*t) >= WINDOW {
                 self.started.pop_front();
             } else {
                 break;
@@ -80,7 +80,7 @@ mod tests {
 
     #[test]
     fn burst_is_limited_per_second_and_coalesces_to_the_latest() {
-        let t0 = Instant::now();
+        let t0 = Instant::from_millis(1_000);
         let mut g = Gate::new(2);
         let mut heard = Vec::new();
         for i in 0..10u16 {
@@ -97,7 +97,7 @@ mod tests {
 
     #[test]
     fn estop_is_never_held_back_nor_replaced() {
-        let t0 = Instant::now();
+        let t0 = Instant::from_millis(1_000);
         let mut g = Gate::new(1);
         g.push(act(1));
         assert_eq!(g.pop(t0), Some(act(1)));

@@ -9,7 +9,9 @@
 use std::io::ErrorKind;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::Instant;
 
 use super::cues::Cue;
 
@@ -133,7 +135,7 @@ impl Lights {
                     }
                     false
                 }
-                Ok(None) if now.saturating_duration_since(*started) >= timeout => {
+                Ok(None) if now.saturating_since(*started).as_std() >= timeout => {
                     let _ = child.kill();
                     // SIGKILL cannot be ignored: this wait returns promptly.
                     let _ = child.wait();

@@ -5,7 +5,9 @@
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::{Clock, Instant, MonotonicClock, SharedClock};
 
 use super::alsa::{AlsaPcm, Played};
 use super::cues::Cue;
@@ -43,6 +45,8 @@ pub struct AlsaSound {
     retry_at: Option<Instant>,
     backoff: Duration,
     warned: bool,
+    /// The retry back-off and the device's drain limit are kept on this clock.
+    clock: SharedClock,
 }
 
 impl AlsaSound {
@@ -55,7 +59,14 @@ impl AlsaSound {
             retry_at: None,
             backoff: RETRY_AFTER,
             warned: false,
+            clock: Arc::new(MonotonicClock),
         }
+    }
+
+    /// Keeps the retry back-off on `clock` instead of CLOCK_MONOTONIC.
+    pub fn with_clock(mut self, clock: SharedClock) -> Self {
+        self.clock = clock;
+        self
     }
 
     fn fail(&mut self, e: &dyn std::fmt::Display, now: Instant) {
@@ -69,7 +80,7 @@ impl AlsaSound {
             self.warned = true;
         }
         self.pcm = None;
-        self.retry_at = Some(now + self.backoff);
+        self.retry_at = Some(now + self.backoff.into());
         self.backoff = (self.backoff * 2).min(RETRY_MAX);
     }
 
@@ -108,7 +119,7 @@ impl AlsaSound {
 
 impl Sound for AlsaSound {
     fn play(&mut self, cue: &Cue, stop: &dyn Fn() -> bool) -> Outcome {
-        let now = Instant::now();
+        let now = self.clock.now();
         if !self.device_ready(now) {
             return Outcome::Unavailable;
         }
@@ -117,7 +128,7 @@ impl Sound for AlsaSound {
         };
         // Rendered at the rate the device granted, so pitch is right without resampling.
         let samples = tone::render(tone::pattern(cue), pcm.rate(), self.volume);
-        match pcm.play(&samples, stop) {
+        match pcm.play_on(&samples, stop, &*self.clock) {
             Ok(Played::Done) => Outcome::Heard,
             Ok(Played::Interrupted) => Outcome::Interrupted,
             Err(e) => {

@@ -68,17 +68,9 @@ impl ClockMap {
     }
 }
 
-/// The local monotonic timeline everything in dgui shares: CLOCK_MONOTONIC in µs (the
-/// clock `clock_nanosleep` deadlines in the RT loop use too).
-pub fn monotonic_now() -> Instant {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the timespec we own; CLOCK_MONOTONIC always exists.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    Instant::from_micros(ts.tv_sec as u64 * 1_000_000 + ts.tv_nsec as u64 / 1000)
-}
+/// The local monotonic timeline everything in dgui shares: CLOCK_MONOTONIC in µs, read in
+/// one place, `dgui_rt::time` (the clock the RT loop's `clock_nanosleep` deadlines use too).
+pub use dgui_rt::time::monotonic_now;
 
 #[cfg(test)]
 mod tests {

@@ -15,9 +15,8 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use anyhow::Context;
-use dgui_rt::time::{Duration, Instant};
+use dgui_rt::time::{Clock, Duration, Instant, MonotonicClock, SharedClock};
 
-use super::clock::monotonic_now;
 use super::datagram::{self, Datagram, DatagramCounters};
 use super::decoder::{DecodeGate, DecodedFrame, GateDecision, H264Decoder};
 use super::link::LinkStatus;
@@ -69,6 +68,9 @@ pub struct ReplaySource {
     shared: Arc<Mutex<GazeCounters>>,
     feeder: Option<JoinHandle<()>>,
     stop: Arc<AtomicBool>,
+    /// Where `Real` speed paces events and `next_event` keeps its timeout.
+    clock: SharedClock,
+    /// `clock.now()` at the first paced event: where the recording's start maps to.
     wall_start: Option<Instant>,
     status: SourceStatus,
 }
@@ -171,16 +173,25 @@ impl ReplaySource {
             shared,
             feeder,
             stop,
+            clock: Arc::new(MonotonicClock),
             wall_start: None,
             status,
         })
     }
 
+    /// Paces `Real` speed and the `next_event` timeouts on `clock` instead of
+    /// CLOCK_MONOTONIC (a simulation's or a test's).
+    pub fn with_clock(mut self, clock: SharedClock) -> Self {
+        self.clock = clock;
+        self
+    }
+
     /// Fill `out` with the next group: a frame and its samples, or the remaining samples.
-    fn refill(&mut self, deadline: std::time::Instant) -> bool {
+    fn refill(&mut self, deadline: Instant) -> bool {
         if let Some(rx) = &self.frames {
             loop {
-                let wait = deadline.saturating_duration_since(std::time::Instant::now());
+                // The channel wait is an OS timeout; what is left of it comes from the clock.
+                let wait = (deadline - self.clock.now()).as_std();
                 match rx.recv_timeout(wait) {
                     Ok(f) => {
                         self.counters.frames_decoded += 1;
@@ -237,7 +248,8 @@ fn event_time(e: &GazeEvent) -> Option<Instant> {
 
 impl GazeSource for ReplaySource {
     fn next_event(&mut self, timeout: std::time::Duration) -> Next {
-        let deadline = std::time::Instant::now() + timeout;
+        let clock = self.clock.clone();
+        let deadline = clock.deadline(timeout.into());
         if self.out.is_empty() && !self.refill(deadline) {
             return Next::Idle;
         }
@@ -246,18 +258,14 @@ impl GazeSource for ReplaySource {
         };
         if self.cfg.speed == ReplaySpeed::Real {
             if let Some(t) = event_time(e) {
-                let wall0 = *self.wall_start.get_or_insert_with(monotonic_now);
+                let wall0 = *self.wall_start.get_or_insert_with(|| clock.now());
                 let due = wall0 + (t - self.cfg.start);
-                let now = monotonic_now();
-                if due > now {
-                    let wait = std::time::Duration::from_micros((due - now).as_micros());
-                    if std::time::Instant::now() + wait > deadline {
-                        std::thread::sleep(
-                            deadline.saturating_duration_since(std::time::Instant::now()),
-                        );
+                if due > clock.now() {
+                    if due > deadline {
+                        clock.sleep_until(deadline);
                         return Next::Idle;
                     }
-                    std::thread::sleep(wait);
+                    clock.sleep_until(due);
                 }
             }
         }

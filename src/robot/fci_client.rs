@@ -9,7 +9,9 @@
 use std::io::ErrorKind;
 use std::net::{IpAddr, SocketAddr, TcpStream, UdpSocket};
 use std::os::fd::AsRawFd;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::{self as rtime, Clock, Instant, MonotonicClock};
 
 use dgui_rt::fci::{
     self, AutomaticErrorRecoveryStatus, CommandHeader, Connect, ConnectRequest, ConnectStatus,
@@ -80,7 +82,12 @@ enum Motion {
 
 const RX_LEN: usize = 4096;
 
-pub struct FciClient {
+/// Generic over its [`Clock`] because it runs on the RT thread (no dynamic dispatch in the
+/// cycle); `FciClient` on its own is the production client on CLOCK_MONOTONIC. Deadlines
+/// and timeouts are read on the clock; the OS `poll` only waits for IO, and each wait is
+/// the time the clock says is left.
+pub struct FciClient<C: Clock = MonotonicClock> {
+    clock: C,
     robot_ip: IpAddr,
     opts: ConnectOptions,
     tcp: Framed,
@@ -104,6 +111,18 @@ impl FciClient {
     /// local address, the Connect handshake (version check), then waits for the first
     /// state so the robot's UDP address is known.
     pub fn connect(ip: IpAddr, opts: &ConnectOptions) -> Result<FciClient, LinkError> {
+        FciClient::connect_with_clock(ip, opts, MonotonicClock)
+    }
+}
+
+impl<C: Clock + Clone> FciClient<C> {
+    /// [`FciClient::connect`] with the request, state and motion timeouts kept on `clock`
+    /// (a simulation's or a test's). The TCP connect itself is an OS timeout.
+    pub fn connect_with_clock(
+        ip: IpAddr,
+        opts: &ConnectOptions,
+        clock: C,
+    ) -> Result<FciClient<C>, LinkError> {
         let tcp = TcpStream::connect_timeout(&SocketAddr::new(ip, opts.port), opts.connect_timeout)
             .map_err(LinkError::io("TCP connect to robot"))?;
         let local = tcp
@@ -118,6 +137,7 @@ impl FciClient {
             .map_err(LinkError::io("UDP local address"))?
             .port();
         let mut client = FciClient {
+            clock,
             robot_ip: ip,
             opts: *opts,
             tcp: Framed::new(tcp, 64 * 1024, CommandHeader::frame_len)?,
@@ -158,7 +178,7 @@ impl FciClient {
     /// Drops the old sockets and connects again with the same address and options. A
     /// motion that was running is gone; the robot stopped it.
     pub fn reconnect(&mut self) -> Result<(), LinkError> {
-        let mut fresh = FciClient::connect(self.robot_ip, &self.opts)?;
+        let mut fresh = FciClient::connect_with_clock(self.robot_ip, &self.opts, self.clock.clone())?;
         fresh.counters = self.counters;
         fresh.counters.reconnects += 1;
         *self = fresh;
@@ -173,9 +193,9 @@ impl FciClient {
             return Err(e);
         }
         let timeout = self.opts.state_timeout;
-        let deadline = Instant::now() + timeout;
+        let deadline = self.clock.deadline(timeout.into());
         loop {
-            let wait = deadline.saturating_duration_since(Instant::now());
+            let wait = self.left(deadline);
             let ready = poll::wait(&[self.udp.as_raw_fd(), self.tcp.fd()], wait)
                 .map_err(LinkError::io("poll robot sockets"))?;
             if ready.readable(1) || ready.hangup(1) {
@@ -184,7 +204,7 @@ impl FciClient {
             if ready.readable(0) && self.drain_udp()? {
                 return Ok(&self.state);
             }
-            if Instant::now() >= deadline {
+            if self.clock.now() >= deadline {
                 self.counters.timeouts += 1;
                 return Err(LinkError::Timeout {
                     what: "robot state",
@@ -263,7 +283,7 @@ impl FciClient {
     /// read the final Move response. The last command should already be at zero
     /// velocity, or the robot reflexes on the velocity step.
     pub fn finish_motion(&mut self) -> Result<MoveStatus, LinkError> {
-        let deadline = Instant::now() + self.opts.response_timeout;
+        let deadline = self.clock.deadline(self.opts.response_timeout.into());
         if let Motion::Running { .. } = self.motion {
             let mut cmd = self.last_command;
             cmd.motion.motion_generation_finished = true;
@@ -276,7 +296,7 @@ impl FciClient {
                 if idle || !matches!(self.motion, Motion::Running { .. }) {
                     break;
                 }
-                if Instant::now() >= deadline {
+                if self.clock.now() >= deadline {
                     return Err(LinkError::Timeout {
                         what: "motion to finish",
                         ms: self.ms(self.opts.response_timeout),
@@ -307,7 +327,7 @@ impl FciClient {
             });
         }
         if let Motion::Running { .. } = self.motion {
-            let deadline = Instant::now() + self.opts.response_timeout;
+            let deadline = self.clock.deadline(self.opts.response_timeout.into());
             self.wait_motion_end(deadline)?;
         }
         self.motion = Motion::Idle;
@@ -372,9 +392,9 @@ impl FciClient {
         })?;
         let timeout = self.opts.response_timeout;
         self.tcp
-            .send(&buf[..n], timeout)
+            .send(&buf[..n], timeout, &self.clock)
             .map_err(|e| self.fail(e))?;
-        let deadline = Instant::now() + timeout;
+        let deadline = self.clock.deadline(timeout.into());
         loop {
             while let Some(len) = self.tcp.peek().map_err(|e| self.fail(e))? {
                 let header = CommandHeader::decode(self.tcp.message(len)).map_err(|err| {
@@ -395,14 +415,14 @@ impl FciClient {
                 }
                 self.route(len)?;
             }
-            let now = Instant::now();
+            let now = self.clock.now();
             if now >= deadline {
                 return Err(LinkError::Timeout {
                     what: S::COMMAND.name(),
                     ms: self.ms(timeout),
                 });
             }
-            poll::wait(&[self.tcp.fd()], deadline - now).map_err(LinkError::io("poll TCP"))?;
+            poll::wait(&[self.tcp.fd()], (deadline - now).as_std()).map_err(LinkError::io("poll TCP"))?;
             self.tcp.fill().map_err(|e| self.fail(e))?;
         }
     }
@@ -440,6 +460,16 @@ impl FciClient {
 
     fn ms(&self, d: Duration) -> u64 {
         d.as_millis() as u64
+    }
+
+    /// What is left until `deadline` on the client's clock, as an OS wait.
+    fn left(&self, deadline: Instant) -> Duration {
+        rtime::Duration::as_std(deadline - self.clock.now())
+    }
+
+    /// The clock the client keeps its timeouts on.
+    pub fn clock(&self) -> &C {
+        &self.clock
     }
 
     fn fail(&mut self, e: LinkError) -> LinkError {
@@ -496,7 +526,7 @@ impl FciClient {
             if !matches!(self.motion, Motion::Running { .. }) {
                 return Err(LinkError::NotMoving);
             }
-            let now = Instant::now();
+            let now = self.clock.now();
             if now >= deadline {
                 return Err(LinkError::Timeout {
                     what: "final Move response",
@@ -504,7 +534,10 @@ impl FciClient {
                 });
             }
             // Keep the state fresh while waiting; the response comes over TCP.
-            let ready = poll::wait(&[self.udp.as_raw_fd(), self.tcp.fd()], deadline - now)
+            let ready = poll::wait(
+                &[self.udp.as_raw_fd(), self.tcp.fd()],
+                (deadline - now).as_std(),
+            )
                 .map_err(LinkError::io("poll robot sockets"))?;
             if ready.readable(1) || ready.hangup(1) {
                 self.service_tcp()?;

@@ -5,9 +5,10 @@
 use std::io::{ErrorKind, Read, Write};
 use std::net::TcpStream;
 use std::os::fd::{AsRawFd, RawFd};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use dgui_rt::fci::CodecError;
+use dgui_rt::time::Clock;
 
 use super::error::LinkError;
 use super::poll;
@@ -122,23 +123,29 @@ impl Framed {
         self.len -= n;
     }
 
-    /// Writes all of `bytes`, waiting for socket space up to `timeout`.
-    pub fn send(&mut self, bytes: &[u8], timeout: Duration) -> Result<(), LinkError> {
-        let deadline = Instant::now() + timeout;
+    /// Writes all of `bytes`, waiting for socket space up to `timeout` on `clock` (the
+    /// caller's: the client that owns this stream keeps all its deadlines on one clock).
+    pub fn send<C: Clock + ?Sized>(
+        &mut self,
+        bytes: &[u8],
+        timeout: Duration,
+        clock: &C,
+    ) -> Result<(), LinkError> {
+        let deadline = clock.deadline(timeout.into());
         let mut off = 0;
         while off < bytes.len() {
             match self.stream.write(&bytes[off..]) {
                 Ok(0) => return Err(LinkError::Disconnected),
                 Ok(n) => off += n,
                 Err(e) if e.kind() == ErrorKind::WouldBlock => {
-                    let now = Instant::now();
+                    let now = clock.now();
                     if now >= deadline {
                         return Err(LinkError::Timeout {
                             what: "TCP send",
                             ms: timeout.as_millis() as u64,
                         });
                     }
-                    poll::wait_writable(self.fd(), deadline - now)
+                    poll::wait_writable(self.fd(), (deadline - now).as_std())
                         .map_err(LinkError::io("poll TCP"))?;
                 }
                 Err(e) if e.kind() == ErrorKind::Interrupted => {}

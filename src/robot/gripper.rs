@@ -5,7 +5,8 @@
 use std::io::ErrorKind;
 use std::net::{IpAddr, SocketAddr, TcpStream, UdpSocket};
 use std::os::fd::AsRawFd;
-use std::time::{Duration, Instant};
+use std::sync::Arc;
+use std::time::Duration;
 
 use dgui_rt::fci::gripper::{
     self, GraspEpsilon, GraspRequest, GripperCommand, GripperConnectRequest, GripperConnectStatus,
@@ -13,6 +14,7 @@ use dgui_rt::fci::gripper::{
     GRIPPER_VERSION,
 };
 use dgui_rt::fci::Empty;
+use dgui_rt::time::{Clock, Instant, MonotonicClock, SharedClock};
 
 use super::error::LinkError;
 use super::framed::Framed;
@@ -76,6 +78,9 @@ impl Default for GripperOptions {
 }
 
 pub struct GripperClient {
+    /// Command and state timeouts are kept on this clock (CLOCK_MONOTONIC unless built
+    /// with [`GripperClient::connect_with_clock`]).
+    clock: SharedClock,
     ip: IpAddr,
     opts: GripperOptions,
     tcp: Framed,
@@ -92,6 +97,16 @@ pub struct GripperClient {
 
 impl GripperClient {
     pub fn connect(ip: IpAddr, opts: &GripperOptions) -> Result<GripperClient, GripperError> {
+        Self::connect_with_clock(ip, opts, Arc::new(MonotonicClock))
+    }
+
+    /// [`GripperClient::connect`] with its timeouts on `clock`; the TCP connect itself is
+    /// an OS timeout.
+    pub fn connect_with_clock(
+        ip: IpAddr,
+        opts: &GripperOptions,
+        clock: SharedClock,
+    ) -> Result<GripperClient, GripperError> {
         let tcp = TcpStream::connect_timeout(&SocketAddr::new(ip, opts.port), opts.connect_timeout)
             .map_err(LinkError::io("TCP connect to gripper"))?;
         let local = tcp
@@ -106,6 +121,7 @@ impl GripperClient {
             .map_err(LinkError::io("UDP local address"))?
             .port();
         let mut c = GripperClient {
+            clock,
             ip,
             opts: *opts,
             tcp: Framed::new(tcp, 4096, GripperHeader::frame_len)?,
@@ -190,7 +206,7 @@ impl GripperClient {
 
     /// Waits for the response to command `id`.
     pub fn wait(&mut self, id: u32, timeout: Duration) -> Result<GripperStatus, GripperError> {
-        let deadline = Instant::now() + timeout;
+        let deadline = self.clock.deadline(timeout.into());
         loop {
             if let Some(i) = self.done.iter().position(|(d, _)| *d == id) {
                 return Ok(self.done.swap_remove(i).1);
@@ -201,15 +217,15 @@ impl GripperClient {
 
     /// Waits for the next state datagram and returns the newest one.
     pub fn read_state(&mut self) -> Result<GripperState, GripperError> {
-        let deadline = Instant::now() + self.opts.state_timeout;
+        let deadline = self.clock.deadline(self.opts.state_timeout.into());
         loop {
-            let wait = deadline.saturating_duration_since(Instant::now());
+            let wait = (deadline - self.clock.now()).as_std();
             let ready = poll::wait(&[self.udp.as_raw_fd()], wait)
                 .map_err(LinkError::io("poll gripper UDP"))?;
             if ready.readable(0) && self.drain_udp()? {
                 return Ok(self.state);
             }
-            if Instant::now() >= deadline {
+            if self.clock.now() >= deadline {
                 return Err(LinkError::Timeout {
                     what: "gripper state",
                     ms: self.opts.state_timeout.as_millis() as u64,
@@ -245,7 +261,8 @@ impl GripperClient {
                 what: "gripper request",
                 err,
             })?;
-        self.tcp.send(&buf[..n], self.opts.command_timeout)?;
+        self.tcp
+            .send(&buf[..n], self.opts.command_timeout, &*self.clock)?;
         Ok(id)
     }
 
@@ -254,7 +271,7 @@ impl GripperClient {
         id: u32,
         timeout: Duration,
     ) -> Result<S::Response, GripperError> {
-        let deadline = Instant::now() + timeout;
+        let deadline = self.clock.deadline(timeout.into());
         loop {
             if let Some(len) = self.tcp.peek()? {
                 let msg = self.tcp.message(len);
@@ -272,7 +289,7 @@ impl GripperClient {
                     }
                 }
             }
-            let now = Instant::now();
+            let now = self.clock.now();
             if now >= deadline {
                 return Err(LinkError::Timeout {
                     what: "gripper response",
@@ -280,7 +297,7 @@ impl GripperClient {
                 }
                 .into());
             }
-            poll::wait(&[self.tcp.fd()], deadline - now)
+            poll::wait(&[self.tcp.fd()], (deadline - now).as_std())
                 .map_err(LinkError::io("poll gripper TCP"))?;
             self.tcp.fill()?;
         }
@@ -309,7 +326,7 @@ impl GripperClient {
             }
             return Ok(());
         }
-        let now = Instant::now();
+        let now = self.clock.now();
         if now >= deadline {
             return Err(LinkError::Timeout {
                 what,
@@ -317,7 +334,10 @@ impl GripperClient {
             }
             .into());
         }
-        let ready = poll::wait(&[self.tcp.fd(), self.udp.as_raw_fd()], deadline - now)
+        let ready = poll::wait(
+            &[self.tcp.fd(), self.udp.as_raw_fd()],
+            (deadline - now).as_std(),
+        )
             .map_err(LinkError::io("poll gripper"))?;
         if ready.readable(1) {
             self.drain_udp()?;
