@@ -28,6 +28,8 @@ case "$cmd" in
     done
     echo "== layers: every import goes down the stack, no cycles between folders"
     python3 tools/check-layers.py src
+    echo "== one clock: src/ reads time only through dgui_rt::time"
+    python3 tools/check-time.py src
     echo "== tests"
     cargo test --workspace --no-fail-fast
     ;;
