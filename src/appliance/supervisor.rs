@@ -197,7 +197,10 @@ mod tests {
             // The RT heartbeat never moves (no engine), but 15 s have not passed yet.
             clock.advance(RtDuration::from_millis(14_900));
             settle().await;
-            assert!(!task.is_finished(), "14.9 simulated s < the 15 s start-up timeout");
+            assert!(
+                !task.is_finished(),
+                "14.9 simulated s < the 15 s start-up timeout"
+            );
             clock.advance(RtDuration::from_millis(200));
             let exit = tokio::time::timeout(std::time::Duration::from_secs(10), task)
                 .await

@@ -219,7 +219,7 @@ fn connect_link<C: Clock + Clone + 'static>(
         ..ConnectOptions::default()
     };
     let mut backoff = Duration::from_millis(100);
-    let mut last_log = None;
+    let mut last_log: Option<dgui_rt::time::Instant> = None;
     loop {
         if stop.load(Ordering::Acquire) {
             anyhow::bail!("stopped before the robot was reached");
@@ -234,9 +234,7 @@ fn connect_link<C: Clock + Clone + 'static>(
                 health.robot_link.store(true, Ordering::Release);
                 return Ok(Box::new(l));
             }
-            Err(e @ LinkError::IncompatibleVersion { .. }) => {
-                return Err(anyhow::anyhow!("{e}"))
-            }
+            Err(e @ LinkError::IncompatibleVersion { .. }) => return Err(anyhow::anyhow!("{e}")),
             Err(e) => {
                 let quiet = Duration::from_secs(10).into();
                 if last_log.is_none_or(|t| clock.since(t) > quiet) {

@@ -4,8 +4,8 @@
 //! latest. The e-stop alarm is never held back and is never replaced by a lesser cue.
 //! Sans-IO: time comes in as an argument.
 
-use std::collections::VecDeque;
 use dgui_rt::time::{Duration, Instant};
+use std::collections::VecDeque;
 
 use super::cues::Cue;
 

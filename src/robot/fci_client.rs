@@ -178,7 +178,8 @@ impl<C: Clock + Clone> FciClient<C> {
     /// Drops the old sockets and connects again with the same address and options. A
     /// motion that was running is gone; the robot stopped it.
     pub fn reconnect(&mut self) -> Result<(), LinkError> {
-        let mut fresh = FciClient::connect_with_clock(self.robot_ip, &self.opts, self.clock.clone())?;
+        let mut fresh =
+            FciClient::connect_with_clock(self.robot_ip, &self.opts, self.clock.clone())?;
         fresh.counters = self.counters;
         fresh.counters.reconnects += 1;
         *self = fresh;
@@ -422,7 +423,8 @@ impl<C: Clock + Clone> FciClient<C> {
                     ms: self.ms(timeout),
                 });
             }
-            poll::wait(&[self.tcp.fd()], (deadline - now).as_std()).map_err(LinkError::io("poll TCP"))?;
+            poll::wait(&[self.tcp.fd()], (deadline - now).as_std())
+                .map_err(LinkError::io("poll TCP"))?;
             self.tcp.fill().map_err(|e| self.fail(e))?;
         }
     }
@@ -538,7 +540,7 @@ impl<C: Clock + Clone> FciClient<C> {
                 &[self.udp.as_raw_fd(), self.tcp.fd()],
                 (deadline - now).as_std(),
             )
-                .map_err(LinkError::io("poll robot sockets"))?;
+            .map_err(LinkError::io("poll robot sockets"))?;
             if ready.readable(1) || ready.hangup(1) {
                 self.service_tcp()?;
             }

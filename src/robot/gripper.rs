@@ -338,7 +338,7 @@ impl GripperClient {
             &[self.tcp.fd(), self.udp.as_raw_fd()],
             (deadline - now).as_std(),
         )
-            .map_err(LinkError::io("poll gripper"))?;
+        .map_err(LinkError::io("poll gripper"))?;
         if ready.readable(1) {
             self.drain_udp()?;
         }
