@@ -4,7 +4,6 @@
 #[path = "appliance_common/mod.rs"]
 mod common;
 
-use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
@@ -48,15 +47,7 @@ fn line_of(src: &str, needle: &str) -> usize {
 }
 
 #[test]
-fn shipped_config_is_the_paper_defaults_read_both_ways() {
-    let text = std::fs::read_to_string(Path::new(REPO).join("config/dgui.toml")).unwrap();
-    // serde's derive and the spanned reader must agree key for key.
-    let mut via_serde: Config = toml::from_str(&text).unwrap();
-    // Not a paper parameter: the shipped setup names its users directory.
-    assert_eq!(via_serde.users.dir, Some("profiles".into()));
-    assert_eq!(via_serde.users.active.as_deref(), Some("default"));
-    via_serde.users = Default::default();
-    assert_eq!(via_serde, Config::default());
+fn shipped_config_is_the_paper_defaults() {
     let dir = Scratch::new("cfg-shipped");
     let file = dir.valid_config();
     let loaded = config::load(&file).unwrap_or_else(|e| panic!("{e}"));

@@ -33,6 +33,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
                 eprintln!("{w}");
             }
             eprintln!("{errs}");
+            eprintln!("{}", errs.count_line());
             Ok(ExitCode::FAILURE)
         }
     }

@@ -45,6 +45,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
                 eprintln!("{w}");
             }
             eprintln!("{errs}");
+            eprintln!("{}", errs.count_line());
             eprintln!(
                 "dgui run: refusing to start with an invalid configuration (nothing was started)"
             );

@@ -1,26 +1,25 @@
-//! Whole-service configuration (`dgui.toml`): serde structs whose defaults are the paper's
+//! Whole-service configuration (`dgui.toml`): plain structs whose defaults are the paper's
 //! parameters, read from a spanned TOML document so every mistake — syntax, unknown key,
 //! wrong type, out-of-range value, inconsistent pair, missing file — is reported at once as
 //! `file:line:column: field: message`, before anything connects.
 
-pub mod diagnostic;
+pub mod field_types;
 pub mod read_sections;
 pub mod referenced_files;
 pub mod rt_map;
 pub mod sections;
-pub mod spanned_reader;
 pub mod summary;
 pub mod unix_group;
 pub mod validate;
 
 use std::path::{Path, PathBuf};
 
+pub use crate::interface::diagnostic;
 pub use diagnostic::{ConfigErrors, Diagnostic, Problem, Severity};
 pub use referenced_files::{validate_calibration, validate_layout, FileChecks};
 pub use sections::*;
 
-use diagnostic::Sink;
-use spanned_reader::{Reader, Section, SpanMap};
+use crate::interface::tomlwalk::{Ctx, Table};
 
 /// A config that passed every check, with the warnings that did not stop it.
 #[derive(Clone, Debug)]
@@ -35,18 +34,14 @@ pub fn load(path: &Path) -> Result<Loaded, ConfigErrors> {
 }
 
 pub fn load_with(path: &Path, checks: &FileChecks) -> Result<Loaded, ConfigErrors> {
-    let src = std::fs::read_to_string(path).map_err(|e| ConfigErrors {
-        file: path.to_path_buf(),
-        errors: vec![Diagnostic {
-            severity: Severity::Error,
-            problem: Problem::MissingFile,
-            file: path.to_path_buf(),
-            line: None,
-            column: None,
-            field: String::new(),
-            message: format!("cannot read the configuration: {e}"),
-        }],
-        warnings: Vec::new(),
+    let src = std::fs::read_to_string(path).map_err(|e| {
+        ConfigErrors::one(Diagnostic::at_line(
+            Problem::MissingFile,
+            path,
+            0,
+            "",
+            format!("cannot read the configuration: {e}"),
+        ))
     })?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     parse_str(&src, path, &base, checks)
@@ -59,27 +54,15 @@ pub fn parse_str(
     base: &Path,
     checks: &FileChecks,
 ) -> Result<Loaded, ConfigErrors> {
-    let mut sink = Sink::new(src, file);
-    let mut spans = SpanMap::new();
-    let (doc, syntax) = toml::de::DeTable::parse_recoverable(src);
-    for e in &syntax {
-        sink.error(
-            Problem::Syntax,
-            e.span(),
-            "",
-            format!("TOML syntax: {}", e.message().trim()),
-        );
-    }
+    let ctx = Ctx::new(file, src);
+    let doc = ctx.parse_recoverable();
     let mut config = {
-        let mut rd = Reader {
-            sink: &mut sink,
-            spans: &mut spans,
-        };
-        let mut root = Section::root(doc.get_ref());
-        let c = read_sections::read_config(&mut root, &mut rd);
-        root.finish(&mut rd);
+        let root = Table::root(&ctx, &doc);
+        let c = read_sections::read_config(&root);
+        root.finish();
         c
     };
+    let (mut sink, spans) = ctx.into_parts();
     resolve_paths(&mut config, base);
     {
         let mut k = validate::Checker {
@@ -89,25 +72,15 @@ pub fn parse_str(
         validate::check(&config, &mut k);
         referenced_files::check(&config, &mut k, checks);
     }
-    let (mut errors, mut warnings): (Vec<_>, Vec<_>) = sink
-        .list
-        .into_iter()
-        .partition(|d| d.severity == Severity::Error);
-    let order = |d: &Diagnostic| (d.line.unwrap_or(usize::MAX), d.column.unwrap_or(0));
-    errors.sort_by_key(order);
-    warnings.sort_by_key(order);
-    if errors.is_empty() {
+    let errs = sink.into_errors();
+    if errs.is_empty() {
         Ok(Loaded {
             config,
             file: file.to_path_buf(),
-            warnings,
+            warnings: errs.warnings,
         })
     } else {
-        Err(ConfigErrors {
-            file: file.to_path_buf(),
-            errors,
-            warnings,
-        })
+        Err(errs)
     }
 }
 

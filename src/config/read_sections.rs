@@ -1,146 +1,146 @@
-//! Which keys each section has: the one place the file layout is spelled out. A key read
-//! here and missing from the serde struct (or the other way round) is caught by the test
-//! that parses the shipped file both ways.
+//! Which keys each section has: the one place the file layout is spelled out. The structs
+//! carry no serde derives, so this reader is the schema; a key added here without a struct
+//! field does not compile, and a field never read keeps its default (the shipped-file test
+//! compares against `Config::default()`).
 
 use super::sections::*;
-use super::spanned_reader::{Reader, Section};
+use crate::interface::tomlwalk::Table;
 
-pub fn read_config(root: &mut Section<'_, '_>, rd: &mut Reader<'_, '_>) -> Config {
+pub fn read_config(root: &Table<'_, '_>) -> Config {
     let mut c = Config::default();
 
-    let mut s = root.section(rd, "robot");
-    s.field(rd, "address", &mut c.robot.address);
-    s.field(rd, "fci_version", &mut c.robot.fci_version);
-    s.field(rd, "link_timeout_ms", &mut c.robot.link_timeout_ms);
-    s.field(rd, "tcp", &mut c.robot.tcp);
-    s.field(rd, "tcp_yaw_deg", &mut c.robot.tcp_yaw_deg);
-    let mut col = s.section(rd, "collision");
+    let s = root.section("robot");
+    s.field("address", &mut c.robot.address);
+    s.field("fci_version", &mut c.robot.fci_version);
+    s.field("link_timeout_ms", &mut c.robot.link_timeout_ms);
+    s.field("tcp", &mut c.robot.tcp);
+    s.field("tcp_yaw_deg", &mut c.robot.tcp_yaw_deg);
+    let col = s.section("collision");
     let cc = &mut c.robot.collision;
-    col.field(rd, "torque_lower", &mut cc.torque_lower);
-    col.field(rd, "torque_upper", &mut cc.torque_upper);
-    col.field(rd, "force_lower", &mut cc.force_lower);
-    col.field(rd, "force_upper", &mut cc.force_upper);
-    col.finish(rd);
-    s.finish(rd);
+    col.field("torque_lower", &mut cc.torque_lower);
+    col.field("torque_upper", &mut cc.torque_upper);
+    col.field("force_lower", &mut cc.force_lower);
+    col.field("force_upper", &mut cc.force_upper);
+    col.finish();
+    s.finish();
 
-    let mut s = root.section(rd, "gripper");
-    s.field(rd, "enabled", &mut c.gripper.enabled);
-    s.opt_field(rd, "address", &mut c.gripper.address);
-    s.field(rd, "speed_mps", &mut c.gripper.speed_mps);
-    s.field(rd, "force_n", &mut c.gripper.force_n);
-    s.field(rd, "open_width_m", &mut c.gripper.open_width_m);
-    s.finish(rd);
+    let s = root.section("gripper");
+    s.field("enabled", &mut c.gripper.enabled);
+    s.opt_field("address", &mut c.gripper.address);
+    s.field("speed_mps", &mut c.gripper.speed_mps);
+    s.field("force_n", &mut c.gripper.force_n);
+    s.field("open_width_m", &mut c.gripper.open_width_m);
+    s.finish();
 
-    let mut s = root.section(rd, "glasses");
-    s.field(rd, "address", &mut c.glasses.address);
-    s.field(rd, "video", &mut c.glasses.video);
-    s.field(rd, "gaze_hz", &mut c.glasses.gaze_hz);
-    s.finish(rd);
+    let s = root.section("glasses");
+    s.field("address", &mut c.glasses.address);
+    s.field("video", &mut c.glasses.video);
+    s.field("gaze_hz", &mut c.glasses.gaze_hz);
+    s.finish();
 
-    let mut s = root.section(rd, "camera");
-    s.field(rd, "calibration", &mut c.camera.calibration);
-    s.finish(rd);
+    let s = root.section("camera");
+    s.field("calibration", &mut c.camera.calibration);
+    s.finish();
 
-    let mut s = root.section(rd, "interface");
-    s.field(rd, "layout", &mut c.interface.layout);
-    s.finish(rd);
+    let s = root.section("interface");
+    s.field("layout", &mut c.interface.layout);
+    s.finish();
 
-    let mut s = root.section(rd, "profile");
+    let s = root.section("profile");
     for (key, d) in [
         ("discrete", &mut c.profile.discrete),
         ("continuous", &mut c.profile.continuous),
         ("deliberate", &mut c.profile.deliberate),
     ] {
-        let mut p = s.section(rd, key);
-        p.field(rd, "dwell_ms", &mut d.dwell_ms);
-        p.field(rd, "a_on", &mut d.a_on);
-        p.field(rd, "a_off", &mut d.a_off);
-        p.finish(rd);
+        let p = s.section(key);
+        p.field("dwell_ms", &mut d.dwell_ms);
+        p.field("a_on", &mut d.a_on);
+        p.field("a_off", &mut d.a_off);
+        p.finish();
     }
-    s.field(rd, "v_ref", &mut c.profile.v_ref);
-    s.field(rd, "user_frame", &mut c.profile.user_frame);
-    s.finish(rd);
+    s.field("v_ref", &mut c.profile.v_ref);
+    s.field("user_frame", &mut c.profile.user_frame);
+    s.finish();
 
-    let mut s = root.section(rd, "limits");
+    let s = root.section("limits");
     let l = &mut c.limits;
-    s.field(rd, "ee_speed_max", &mut l.ee_speed_max);
-    s.field(rd, "joint_speed_max", &mut l.joint_speed_max);
-    s.field(rd, "joint_margin_rad", &mut l.joint_margin_rad);
-    s.field(rd, "cond_lower", &mut l.cond_lower);
-    s.field(rd, "cond_stop", &mut l.cond_stop);
-    s.field(rd, "stale_ms", &mut l.stale_ms);
-    s.finish(rd);
+    s.field("ee_speed_max", &mut l.ee_speed_max);
+    s.field("joint_speed_max", &mut l.joint_speed_max);
+    s.field("joint_margin_rad", &mut l.joint_margin_rad);
+    s.field("cond_lower", &mut l.cond_lower);
+    s.field("cond_stop", &mut l.cond_stop);
+    s.field("stale_ms", &mut l.stale_ms);
+    s.finish();
 
-    let mut s = root.section(rd, "safety");
-    s.field(rd, "force_n", &mut c.safety.force_n);
+    let s = root.section("safety");
+    s.field("force_n", &mut c.safety.force_n);
     s.field(
-        rd,
         "force_filter_samples",
         &mut c.safety.force_filter_samples,
     );
-    s.finish(rd);
+    s.finish();
 
-    let mut s = root.section(rd, "cage");
-    s.field(rd, "min", &mut c.cage.min);
-    s.field(rd, "max", &mut c.cage.max);
-    s.field(rd, "decel", &mut c.cage.decel);
-    s.finish(rd);
+    let s = root.section("cage");
+    s.field("min", &mut c.cage.min);
+    s.field("max", &mut c.cage.max);
+    s.field("decel", &mut c.cage.decel);
+    s.finish();
 
-    let mut s = root.section(rd, "rt");
-    s.field(rd, "priority", &mut c.rt.priority);
-    s.opt_field(rd, "cpu", &mut c.rt.cpu);
-    s.field(rd, "mlock", &mut c.rt.mlock);
-    s.finish(rd);
+    let s = root.section("rt");
+    s.field("priority", &mut c.rt.priority);
+    s.opt_field("cpu", &mut c.rt.cpu);
+    s.field("mlock", &mut c.rt.mlock);
+    s.finish();
 
-    let mut s = root.section(rd, "log");
-    s.field(rd, "level", &mut c.log.level);
-    s.opt_field(rd, "record", &mut c.log.record);
-    s.finish(rd);
+    let s = root.section("log");
+    s.field("level", &mut c.log.level);
+    s.opt_field("record", &mut c.log.record);
+    s.finish();
 
-    let mut s = root.section(rd, "control");
-    s.field(rd, "socket", &mut c.control.socket);
-    s.opt_field(rd, "group", &mut c.control.group);
-    s.finish(rd);
+    let s = root.section("control");
+    s.field("socket", &mut c.control.socket);
+    s.opt_field("group", &mut c.control.group);
+    s.finish();
 
-    let mut s = root.section(rd, "users");
-    s.opt_field(rd, "dir", &mut c.users.dir);
-    s.opt_field(rd, "active", &mut c.users.active);
-    s.finish(rd);
+    let s = root.section("users");
+    s.opt_field("dir", &mut c.users.dir);
+    s.opt_field("active", &mut c.users.active);
+    s.finish();
 
-    let mut s = root.section(rd, "confirm");
+    let s = root.section("confirm");
     let cf = &mut c.confirm;
-    s.field(rd, "enabled", &mut cf.enabled);
-    s.field(rd, "window_ms", &mut cf.window_ms);
-    s.field(rd, "actions", &mut cf.actions);
-    s.field(rd, "source", &mut cf.source);
-    let mut e = s.section(rd, "evdev");
-    e.opt_field(rd, "device", &mut cf.evdev.device);
-    e.field(rd, "key", &mut cf.evdev.key);
-    e.field(rd, "grab", &mut cf.evdev.grab);
-    e.finish(rd);
-    let mut g = s.section(rd, "gpio");
-    g.field(rd, "chip", &mut cf.gpio.chip);
-    g.opt_field(rd, "line", &mut cf.gpio.line);
-    g.field(rd, "active_low", &mut cf.gpio.active_low);
-    g.field(rd, "edge", &mut cf.gpio.edge);
-    g.field(rd, "bias", &mut cf.gpio.bias);
-    g.field(rd, "debounce_ms", &mut cf.gpio.debounce_ms);
-    g.finish(rd);
-    s.finish(rd);
+    s.field("enabled", &mut cf.enabled);
+    s.field("window_ms", &mut cf.window_ms);
+    s.field("actions", &mut cf.actions);
+    s.field("source", &mut cf.source);
+    let e = s.section("evdev");
+    e.opt_field("device", &mut cf.evdev.device);
+    e.field("key", &mut cf.evdev.key);
+    e.field("grab", &mut cf.evdev.grab);
+    e.finish();
+    let g = s.section("gpio");
+    g.field("chip", &mut cf.gpio.chip);
+    g.opt_field("line", &mut cf.gpio.line);
+    g.field("active_low", &mut cf.gpio.active_low);
+    g.field("edge", &mut cf.gpio.edge);
+    g.field("bias", &mut cf.gpio.bias);
+    g.field("debounce_ms", &mut cf.gpio.debounce_ms);
+    g.finish();
+    s.finish();
 
-    let mut s = root.section(rd, "feedback");
+    let s = root.section("feedback");
     let f = &mut c.feedback;
-    s.field(rd, "sound", &mut f.sound);
-    s.field(rd, "device", &mut f.device);
-    s.field(rd, "volume", &mut f.volume);
-    s.field(rd, "rate_hz", &mut f.rate_hz);
-    s.field(rd, "cues", &mut f.cues);
-    s.field(rd, "max_per_s", &mut f.max_per_s);
-    let mut l = s.section(rd, "lights");
-    l.opt_field(rd, "command", &mut f.lights.command);
-    l.field(rd, "timeout_ms", &mut f.lights.timeout_ms);
-    l.finish(rd);
-    s.finish(rd);
+    s.field("sound", &mut f.sound);
+    s.field("device", &mut f.device);
+    s.field("volume", &mut f.volume);
+    s.field("rate_hz", &mut f.rate_hz);
+    s.field("cues", &mut f.cues);
+    s.field("max_per_s", &mut f.max_per_s);
+    let l = s.section("lights");
+    l.opt_field("command", &mut f.lights.command);
+    l.field("timeout_ms", &mut f.lights.timeout_ms);
+    l.finish();
+    s.finish();
 
     c
 }

@@ -1,4 +1,4 @@
-//! The whole-service configuration as plain serde structs. `Default` reproduces the paper's
+//! The whole-service configuration as plain structs. `Default` reproduces the paper's
 //! parameters (design §3–§4) so an empty file is a valid paper-faithful setup, apart from
 //! the two files only the integrator can supply: the glasses' calibration and the layout.
 
@@ -8,15 +8,12 @@ use dgui_rt::dwell::DwellProfile;
 use dgui_rt::intent::{UserFrame, V_REF};
 use dgui_rt::time::Duration;
 
-use serde::{Deserialize, Serialize};
-
 pub use crate::confirm::config::*;
 pub use crate::feedback::config::*;
 pub use crate::gaze::config::*;
 pub use crate::robot::config::*;
 
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Config {
     pub robot: RobotConfig,
     pub gripper: GripperConfig,
@@ -36,8 +33,7 @@ pub struct Config {
 }
 
 /// Relative paths are resolved against the directory holding the config file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CameraConfig {
     /// Scene-camera intrinsics and distortion of THIS pair of glasses.
     pub calibration: PathBuf,
@@ -51,8 +47,7 @@ impl Default for CameraConfig {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct InterfaceConfig {
     /// Button map: the authors' CSV or dgui's TOML layout.
     pub layout: PathBuf,
@@ -66,8 +61,7 @@ impl Default for InterfaceConfig {
     }
 }
 
-#[derive(Copy, Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Copy, Clone, Debug, PartialEq)]
 pub struct DwellConfig {
     pub dwell_ms: u64,
     pub a_on: f64,
@@ -97,8 +91,7 @@ impl Default for DwellConfig {
     }
 }
 
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum UserFrameChoice {
     /// The user sits in front of the robot, facing it.
     Facing,
@@ -129,8 +122,7 @@ impl UserFrameChoice {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ProfileConfig {
     /// Gripper open/close: T = 1000 ms, a_on = a_off = 0.8.
     pub discrete: DwellConfig,
@@ -160,8 +152,7 @@ pub const PANDA_EE_SPEED_MAX: f64 = 1.7;
 
 pub const PANDA_EE_ACCEL_MAX: f64 = 13.0;
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LimitsConfig {
     /// End-effector translational speed cap, m/s.
     pub ee_speed_max: f64,
@@ -189,8 +180,7 @@ impl Default for LimitsConfig {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct SafetyConfig {
     /// External force (|O_F_ext_hat_K[0..3]|) that latches the e-stop, N.
     pub force_n: f64,
@@ -210,8 +200,7 @@ impl Default for SafetyConfig {
 
 /// Axis-aligned box in the robot base frame the TCP may not leave. Paper: about 40 cm deep,
 /// 30 cm wide, 20 cm high over the table work area.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CageConfig {
     pub min: [f64; 3],
     pub max: [f64; 3],
@@ -231,8 +220,7 @@ impl Default for CageConfig {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RtConfig {
     /// SCHED_FIFO priority of the RT thread: above the IRQ threads (50), below 99.
     pub priority: u8,
@@ -252,8 +240,7 @@ impl Default for RtConfig {
     }
 }
 
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum LogLevel {
     Error,
     Warn,
@@ -279,8 +266,7 @@ impl LogLevel {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LogConfig {
     pub level: LogLevel,
     /// Directory for session recordings; none ⇒ nothing recorded.
@@ -296,8 +282,7 @@ impl Default for LogConfig {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ControlConfig {
     /// Unix stream socket for `dgui ctl`; mode 0660.
     pub socket: PathBuf,
@@ -316,8 +301,7 @@ impl Default for ControlConfig {
 
 /// Per-user profiles (dwell, speeds, home, macros, layout), one TOML file per user,
 /// switchable with `dgui ctl user NAME` while the RT loop runs.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct UsersConfig {
     /// Directory of `<name>.toml` profiles; none ⇒ only `[profile]` above, no switching.
     pub dir: Option<PathBuf>,

@@ -8,7 +8,7 @@ use dgui_rt::kinematics::{DQ_MAX, TAU_MAX};
 
 use super::diagnostic::{Problem, Sink};
 use super::sections::*;
-use super::spanned_reader::SpanMap;
+use crate::interface::tomlwalk::SpanMap;
 
 pub struct Checker<'s, 'a> {
     pub sink: &'s mut Sink<'a>,

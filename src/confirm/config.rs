@@ -3,13 +3,10 @@
 use dgui_rt::intent::Action;
 use std::path::PathBuf;
 
-use serde::{Deserialize, Serialize};
-
 use super::gate::ActionSet;
 
 /// Which switch confirms discrete actions.
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum SwitchKind {
     /// A key or button on a Linux input device (`/dev/input/…`).
     Evdev,
@@ -34,37 +31,6 @@ impl SwitchKind {
 /// An input key code, written as a name (`"KEY_ENTER"`, `"BTN_0"`, …) or a number.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub struct KeyCode(pub u16);
-
-impl Serialize for KeyCode {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match crate::confirm::evdev::key_name(self.0) {
-            Some(n) => s.serialize_str(n),
-            None => s.serialize_u16(self.0),
-        }
-    }
-}
-
-impl<'de> Deserialize<'de> for KeyCode {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Raw {
-            Code(u64),
-            Name(String),
-        }
-        let bad = |what: String| serde::de::Error::custom(format!("unknown key {what}"));
-        match Raw::deserialize(d)? {
-            Raw::Code(c) => u16::try_from(c)
-                .ok()
-                .and_then(|c| crate::confirm::evdev::key_from_name(&c.to_string()))
-                .map(KeyCode)
-                .ok_or_else(|| bad(c.to_string())),
-            Raw::Name(n) => crate::confirm::evdev::key_from_name(&n)
-                .map(KeyCode)
-                .ok_or_else(|| bad(n)),
-        }
-    }
-}
 
 /// The actions that wait for the switch, written as a list of action names.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -94,31 +60,8 @@ pub fn confirm_action(name: &str) -> Result<dgui_rt::intent::Action, String> {
     }
 }
 
-impl Serialize for ConfirmActions {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::SerializeSeq;
-        let mut seq = s.serialize_seq(None)?;
-        for a in self.0.iter() {
-            seq.serialize_element(crate::interface::button::action_name(a))?;
-        }
-        seq.end()
-    }
-}
-
-impl<'de> Deserialize<'de> for ConfirmActions {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let names = Vec::<String>::deserialize(d)?;
-        let mut set = ActionSet::EMPTY;
-        for n in &names {
-            set = set.with(confirm_action(n).map_err(serde::de::Error::custom)?);
-        }
-        Ok(ConfirmActions(set))
-    }
-}
-
 /// Multimodal confirm: discrete actions chosen by gaze wait for a switch press (Midas touch).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ConfirmConfig {
     pub enabled: bool,
     /// How long after the look a press still confirms.
@@ -150,8 +93,7 @@ impl Default for ConfirmConfig {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct EvdevSwitchConfig {
     /// `/dev/input/by-id/…-event-kbd` (stable across reboots) or `/dev/input/eventN`.
     pub device: Option<PathBuf>,
@@ -170,8 +112,7 @@ impl Default for EvdevSwitchConfig {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct GpioSwitchConfig {
     pub chip: PathBuf,
     /// Line offset on the chip; required when `source = "gpio"`.

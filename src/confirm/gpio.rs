@@ -18,7 +18,6 @@ use std::os::unix::ffi::OsStrExt;
 use std::path::Path;
 
 use dgui_rt::time::Duration;
-use serde::{Deserialize, Serialize};
 
 /// `sizeof(struct gpio_v2_line_event)`.
 pub const RECORD: usize = 48;
@@ -85,8 +84,7 @@ pub struct LineRequest {
     pub fd: i32,
 }
 
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum Edge {
     Rising,
     Falling,
@@ -115,8 +113,7 @@ impl Edge {
     }
 }
 
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum Bias {
     /// Leave the line's bias as the board set it.
     AsIs,

@@ -2,11 +2,8 @@
 
 use std::path::PathBuf;
 
-use serde::{Deserialize, Serialize};
-
 /// Families of cues the user can be given (`[feedback] cues`).
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum FeedbackCue {
     /// A D-GUI button fired (discrete) or motion started (continuous).
     Activation,
@@ -42,8 +39,7 @@ impl FeedbackCue {
 
 /// Sound cues and the button-light hook (issue 8). Off the RT thread; a missing sound card
 /// or light program is warned about once and never stops the service.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct FeedbackConfig {
     pub sound: bool,
     /// ALSA PCM name: "default", "plughw:0", "null" (silent).
@@ -73,8 +69,7 @@ impl Default for FeedbackConfig {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LightsConfig {
     /// Program run (no shell) with the cue as arguments, e.g. `mode armed disarmed`;
     /// none ⇒ no lights.

@@ -1,9 +1,6 @@
 //! `[glasses]`: where the eye tracker is and how its scene video arrives.
 
-use serde::{Deserialize, Serialize};
-
-#[derive(Copy, Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum VideoTransport {
     /// `rtsp://IP:8554/live/scene`
     Rtsp,
@@ -31,8 +28,7 @@ impl VideoTransport {
 /// Gaze rates the Tobii Pro Glasses 2 offer (`sys_et_freq`).
 pub const GAZE_RATES_HZ: [u32; 2] = [50, 100];
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct GlassesConfig {
     pub address: String,
     pub video: VideoTransport,

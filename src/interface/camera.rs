@@ -6,7 +6,7 @@ use std::path::Path;
 
 use nalgebra::Point3;
 
-use super::error::{ConfigError, ConfigErrors};
+use super::diagnostic::{ConfigErrors, Diagnostic, Problem};
 use super::tomlwalk::{Ctx, Table};
 
 #[derive(Clone, Debug, PartialEq)]
@@ -135,7 +135,7 @@ impl CameraModel {
     pub fn from_toml_file(path: &Path) -> Result<Self, ConfigErrors> {
         let file = path.display().to_string();
         let src = std::fs::read_to_string(path)
-            .map_err(|e| ConfigErrors::one(ConfigError::new(&file, 0, "file", e.to_string())))?;
+            .map_err(|e| ConfigErrors::one(Diagnostic::unreadable(path, &e)))?;
         Self::from_toml_str(&file, &src)
     }
 

@@ -10,7 +10,7 @@
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 use super::button::{Button, ButtonAction, ParentLink, Zone};
-use super::error::{ConfigError, ConfigErrors};
+use super::diagnostic::{ConfigErrors, Diagnostic, Problem};
 use super::layout::Interface;
 use super::marker::MarkerSpec;
 
@@ -35,14 +35,14 @@ const MM: f64 = 1e-3;
 
 /// Parse a button map. Markers (dictionary, sizes) are not in the CSV: the caller says.
 pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, ConfigErrors> {
-    let mut errs = ConfigErrors::default();
+    let mut errs = ConfigErrors::new(file);
     let mut lines = src
         .lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
     let header = lines.find(|(_, l)| !l.trim().is_empty());
     let Some((hline, header)) = header else {
-        return Err(ConfigErrors::one(ConfigError::new(
+        return Err(ConfigErrors::one(Diagnostic::at_line(Problem::OutOfRange, 
             file,
             1,
             "header",
@@ -51,7 +51,7 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
     };
     let cols = split(header);
     if !columns_ok(&cols, |i, c| c == HEADER[i]) {
-        return Err(ConfigErrors::one(ConfigError::new(
+        return Err(ConfigErrors::one(Diagnostic::at_line(Problem::OutOfRange, 
             file,
             hline,
             "header",
@@ -71,7 +71,7 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
         }
         let f = split(text);
         if !columns_ok(&f, |_, _| true) {
-            errs.push(ConfigError::new(
+            errs.push(Diagnostic::at_line(Problem::OutOfRange, 
                 file,
                 line,
                 "row",
@@ -84,7 +84,7 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
             match f[i].parse::<f64>() {
                 Ok(x) if x.is_finite() => x,
                 _ => {
-                    errs.push(ConfigError::new(
+                    errs.push(Diagnostic::at_line(Problem::OutOfRange, 
                         file,
                         line,
                         HEADER[i],
@@ -98,7 +98,7 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
         let action = match ButtonAction::from_joy_name(&id) {
             Ok(a) => Some(a),
             Err(m) => {
-                errs.push(ConfigError::new(file, line, HEADER[0], m));
+                errs.push(Diagnostic::at_line(Problem::OutOfRange, file, line, HEADER[0], m));
                 None
             }
         };
@@ -111,7 +111,7 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
         let parent = match f[5].parse::<u32>() {
             Ok(p) => p,
             Err(_) => {
-                errs.push(ConfigError::new(
+                errs.push(Diagnostic::at_line(Problem::OutOfRange, 
                     file,
                     line,
                     HEADER[5],
@@ -128,7 +128,7 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
             num(12, &mut errs),
         );
         if f[13].parse::<i64>().is_err() {
-            errs.push(ConfigError::new(
+            errs.push(Diagnostic::at_line(Problem::OutOfRange, 
                 file,
                 line,
                 HEADER[13],
@@ -136,7 +136,7 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
             ));
         }
         if errs.len() == before && q.norm() < 1e-6 {
-            errs.push(ConfigError::new(
+            errs.push(Diagnostic::at_line(Problem::OutOfRange, 
                 file,
                 line,
                 "q1",
@@ -155,7 +155,7 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
         match buttons.iter().position(|b| b.id == id) {
             Some(bi) => {
                 if buttons[bi].zone != zone {
-                    errs.push(ConfigError::new(
+                    errs.push(Diagnostic::at_line(Problem::OutOfRange, 
                         file,
                         line,
                         "x0",
@@ -185,7 +185,7 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
     }
     let iface = Interface { markers, buttons };
     let more = iface.check(file, &|i| first_line.get(i).copied().unwrap_or(hline));
-    errs.0.extend(more.0);
+    errs.extend(more);
     errs.into_result(iface)
 }
 

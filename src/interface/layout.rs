@@ -7,7 +7,7 @@ use std::path::Path;
 use nalgebra::Isometry3;
 
 use super::button::Button;
-use super::error::{ConfigError, ConfigErrors};
+use super::diagnostic::{ConfigErrors, Diagnostic, Problem};
 use super::marker::MarkerSpec;
 
 /// Per-sample state is kept in fixed arrays of this size (no allocation per gaze sample).
@@ -60,12 +60,12 @@ impl Interface {
         file: &str,
         line_of_button: &dyn Fn(usize) -> usize,
     ) -> ConfigErrors {
-        let mut errs = ConfigErrors::default();
+        let mut errs = ConfigErrors::new(file);
         if self.buttons.is_empty() {
-            errs.push(ConfigError::new(file, 1, "button", "no buttons defined"));
+            errs.push(Diagnostic::at_line(Problem::Inconsistent, file, 1, "button", "no buttons defined"));
         }
         if self.buttons.len() > MAX_BUTTONS {
-            errs.push(ConfigError::new(
+            errs.push(Diagnostic::at_line(Problem::Inconsistent, 
                 file,
                 line_of_button(MAX_BUTTONS),
                 "button",
@@ -80,7 +80,7 @@ impl Interface {
         for (i, b) in self.buttons.iter().enumerate() {
             let line = line_of_button(i);
             if let Some(&j) = seen.get(b.id.as_str()) {
-                errs.push(ConfigError::new(
+                errs.push(Diagnostic::at_line(Problem::Inconsistent, 
                     file,
                     line,
                     "id",
@@ -94,7 +94,7 @@ impl Interface {
                 seen.insert(&b.id, i);
             }
             if b.parents.len() > MAX_PARENTS {
-                errs.push(ConfigError::new(
+                errs.push(Diagnostic::at_line(Problem::Inconsistent, 
                     file,
                     line,
                     "parents",
@@ -108,7 +108,7 @@ impl Interface {
             let mut parents = BTreeSet::new();
             for p in &b.parents {
                 if p.marker >= n_ids {
-                    errs.push(ConfigError::new(
+                    errs.push(Diagnostic::at_line(Problem::Inconsistent, 
                         file,
                         line,
                         "marker",
@@ -121,7 +121,7 @@ impl Interface {
                     ));
                 }
                 if !parents.insert(p.marker) {
-                    errs.push(ConfigError::new(
+                    errs.push(Diagnostic::at_line(Problem::Inconsistent, 
                         file,
                         line,
                         "marker",
@@ -130,7 +130,7 @@ impl Interface {
                 }
             }
             if b.zone.width() < 1e-3 || b.zone.height() < 1e-3 {
-                errs.push(ConfigError::new(
+                errs.push(Diagnostic::at_line(Problem::Inconsistent, 
                     file,
                     line,
                     "zone",

@@ -4,19 +4,20 @@
 pub mod button;
 pub mod camera;
 pub mod csv_layout;
-pub mod error;
+pub mod diagnostic;
 pub mod layout;
 pub mod marker;
 pub mod profile;
 pub mod toml_layout;
-mod tomlwalk;
+pub mod toml_values;
+pub mod tomlwalk;
 pub mod user;
 
 use std::path::{Path, PathBuf};
 
 pub use button::{Button, ButtonAction, DwellKind, ParentLink, Zone};
 pub use camera::CameraModel;
-pub use error::{ConfigError, ConfigErrors};
+pub use diagnostic::{ConfigErrors, Diagnostic, Problem, Severity};
 pub use layout::{Interface, RigidGroup, MAX_BUTTONS, MAX_PARENTS};
 pub use marker::{ArucoDict, MarkerSpec};
 pub use profile::Profile;
@@ -37,7 +38,7 @@ impl VisionConfig {
     pub fn load(path: &Path) -> Result<Self, ConfigErrors> {
         let file = path.display().to_string();
         let src = std::fs::read_to_string(path)
-            .map_err(|e| ConfigErrors::one(ConfigError::new(&file, 0, "file", e.to_string())))?;
+            .map_err(|e| ConfigErrors::one(Diagnostic::unreadable(path, &e)))?;
         match path.extension().and_then(|e| e.to_str()) {
             Some(e) if e.eq_ignore_ascii_case("csv") => {
                 let interface = csv_layout::parse(&file, &src, MarkerSpec::default())?;
@@ -59,10 +60,10 @@ impl VisionConfig {
         calibration: &Path,
         profile: Profile,
     ) -> Result<Self, ConfigErrors> {
-        let mut errs = ConfigErrors::default();
-        let interface = Interface::load(layout).map_err(|e| errs.0.extend(e.0)).ok();
+        let mut errs = ConfigErrors::new(layout);
+        let interface = Interface::load(layout).map_err(|e| errs.extend(e)).ok();
         let camera = CameraModel::from_toml_file(calibration)
-            .map_err(|e| errs.0.extend(e.0))
+            .map_err(|e| errs.extend(e))
             .ok();
         match (interface, camera) {
             (Some(interface), Some(camera)) if errs.is_empty() => Ok(VisionConfig {
@@ -76,7 +77,7 @@ impl VisionConfig {
     }
 }
 
-/// `check-config` hook (`FileChecks::layout`): every mistake as `file:line: field: message`.
+/// `check-config` hook (`FileChecks::layout`): every mistake as `file:line:column: field: message`.
 pub fn validate_layout_file(path: &Path) -> Result<(), Vec<String>> {
     Interface::load(path)
         .map(|_| ())

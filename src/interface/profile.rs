@@ -9,7 +9,7 @@ use dgui_rt::time::Duration;
 use nalgebra::Vector3;
 
 use super::button::DwellKind;
-use super::error::{ConfigError, ConfigErrors};
+use super::diagnostic::{ConfigErrors, Diagnostic, Problem};
 use super::tomlwalk::{Ctx, Table};
 
 /// Reference speeds above the end-effector limit (design §4: 0.6 m/s) are refused.
@@ -54,7 +54,7 @@ impl Profile {
     pub fn from_toml_file(path: &Path) -> Result<Self, ConfigErrors> {
         let file = path.display().to_string();
         let src = std::fs::read_to_string(path)
-            .map_err(|e| ConfigErrors::one(ConfigError::new(&file, 0, "file", e.to_string())))?;
+            .map_err(|e| ConfigErrors::one(Diagnostic::unreadable(path, &e)))?;
         Self::from_toml_str(&file, &src)
     }
 

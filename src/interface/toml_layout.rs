@@ -28,7 +28,7 @@ use super::button::{
     action_from_name, Button, ButtonAction, DwellKind, ParentLink, Zone, ACTION_NAMES,
 };
 use super::camera::CameraModel;
-use super::error::{ConfigError, ConfigErrors};
+use super::diagnostic::{ConfigErrors, Diagnostic, Problem};
 use super::layout::Interface;
 use super::marker::{ArucoDict, MarkerSpec};
 use super::profile::Profile;
@@ -119,12 +119,12 @@ pub fn parse(path: &Path, src: &str) -> Result<VisionConfig, ConfigErrors> {
             Ok(s) => match super::csv_layout::parse(&p.display().to_string(), &s, markers) {
                 Ok(i) => Some(i),
                 Err(e) => {
-                    errs.0.extend(e.0);
+                    errs.extend(e);
                     None
                 }
             },
             Err(e) => {
-                errs.push(ConfigError::new(
+                errs.push(Diagnostic::at_line(Problem::MissingFile, 
                     &file,
                     line,
                     "buttons_csv",
@@ -136,8 +136,7 @@ pub fn parse(path: &Path, src: &str) -> Result<VisionConfig, ConfigErrors> {
         (Some(markers), None) => {
             let i = Interface { markers, buttons };
             if !had_errors {
-                errs.0
-                    .extend(i.check(&file, &|k| lines.get(k).copied().unwrap_or(1)).0);
+                errs.extend(i.check(&file, &|k| lines.get(k).copied().unwrap_or(1)));
             }
             Some(i)
         }
@@ -166,9 +165,10 @@ fn resolve<T>(
             Ok(t) => Some(t),
             Err(e) => {
                 // A missing file is reported where it is named; its contents' errors in place.
-                for mut x in e.0 {
-                    if x.line == 0 {
-                        x = ConfigError::new(
+                for mut x in e.errors {
+                    if x.line.is_none() {
+                        x = Diagnostic::at_line(
+                            x.problem,
                             file,
                             line,
                             field,

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use dgui_rt::cage::Cage;
 use dgui_rt::settings::{Boost, Settings};
 
-use super::error::{ConfigError, ConfigErrors};
+use super::diagnostic::{ConfigErrors, Diagnostic, Problem};
 use super::profile::Profile;
 use super::tomlwalk::{Ctx, Table};
 
@@ -58,7 +58,7 @@ impl UserProfile {
     pub fn from_file(path: &Path, cage: &Cage) -> Result<Self, ConfigErrors> {
         let file = path.display().to_string();
         let src = std::fs::read_to_string(path)
-            .map_err(|e| ConfigErrors::one(ConfigError::new(&file, 0, "file", e.to_string())))?;
+            .map_err(|e| ConfigErrors::one(Diagnostic::unreadable(path, &e)))?;
         let name = path
             .file_stem()
             .and_then(|s| s.to_str())

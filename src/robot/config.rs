@@ -1,7 +1,5 @@
 //! `[robot]` and `[gripper]`: where the arm's control box is and how dgui talks to it.
 
-use serde::{Deserialize, Serialize};
-
 /// FCI server versions with a known wire format (design §5).
 pub const KNOWN_FCI_VERSIONS: [u16; 4] = [5, 6, 7, 10];
 
@@ -11,8 +9,7 @@ pub const FCI_PORT: u16 = 1337;
 
 pub const GRIPPER_PORT: u16 = 1338;
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RobotConfig {
     /// Host name or IP of the robot's control box (FCI on port 1337).
     pub address: String,
@@ -42,8 +39,7 @@ impl Default for RobotConfig {
 /// The robot's own collision reflex thresholds, sent with SetCollisionBehavior at connect
 /// (defence in depth below the 30 N software e-stop). The same values are used for the
 /// "acceleration" and "nominal" phases.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CollisionConfig {
     /// Joint torque thresholds (Nm), J1..J7: contact above `lower`, reflex above `upper`.
     pub torque_lower: [f64; 7],
@@ -66,8 +62,7 @@ impl Default for CollisionConfig {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct GripperConfig {
     pub enabled: bool,
     /// Defaults to the robot's address (the Franka Hand is served by the same box, :1338).

@@ -1,5 +1,6 @@
 //! Configuration problems, each pinned to `file:line:column: field`, so an integrator editing
-//! `/etc/dgui/dgui.toml` can jump straight to the mistake.
+//! `/etc/dgui/dgui.toml`, a layout or a user profile can jump straight to the mistake. One
+//! type for every file the service reads, so the same mistake reads the same everywhere.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -15,6 +16,7 @@ pub enum Severity {
 pub enum Problem {
     Syntax,
     UnknownKey,
+    MissingKey,
     WrongType,
     OutOfRange,
     Inconsistent,
@@ -34,6 +36,32 @@ pub struct Diagnostic {
     /// Dotted path, e.g. `profile.continuous.a_off`; empty for file-level problems.
     pub field: String,
     pub message: String,
+}
+
+impl Diagnostic {
+    /// A problem known only to its line (a CSV row, a button found by line); `line` 0 is
+    /// the whole file.
+    pub fn at_line(
+        problem: Problem,
+        file: impl AsRef<Path>,
+        line: usize,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Diagnostic {
+            severity: Severity::Error,
+            problem,
+            file: file.as_ref().to_path_buf(),
+            line: (line > 0).then_some(line),
+            column: None,
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    pub fn unreadable(file: impl AsRef<Path>, e: &std::io::Error) -> Self {
+        Diagnostic::at_line(Problem::MissingFile, file, 0, "", format!("cannot read: {e}"))
+    }
 }
 
 impl fmt::Display for Diagnostic {
@@ -57,26 +85,77 @@ impl fmt::Display for Diagnostic {
     }
 }
 
-/// Every error found in one file (never just the first).
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// Every error found in one pass (never just the first), so a caregiver fixes a file once,
+/// not once per error. `file` names the file the pass started from, for the count line.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct ConfigErrors {
     pub file: PathBuf,
     pub errors: Vec<Diagnostic>,
     pub warnings: Vec<Diagnostic>,
 }
 
-impl fmt::Display for ConfigErrors {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for d in &self.errors {
-            writeln!(f, "{d}")?;
+impl ConfigErrors {
+    pub fn new(file: impl AsRef<Path>) -> Self {
+        ConfigErrors {
+            file: file.as_ref().to_path_buf(),
+            ..ConfigErrors::default()
         }
+    }
+    pub fn one(d: Diagnostic) -> Self {
+        ConfigErrors {
+            file: d.file.clone(),
+            errors: vec![d],
+            warnings: Vec::new(),
+        }
+    }
+    pub fn push(&mut self, d: Diagnostic) {
+        self.errors.push(d);
+    }
+    pub fn extend(&mut self, other: ConfigErrors) {
+        self.errors.extend(other.errors);
+        self.warnings.extend(other.warnings);
+    }
+    pub fn is_empty(&self) -> bool {
+        self.errors.is_empty()
+    }
+    pub fn len(&self) -> usize {
+        self.errors.len()
+    }
+    pub fn iter(&self) -> impl Iterator<Item = &Diagnostic> {
+        self.errors.iter()
+    }
+    /// `Ok(v)` when no error was recorded.
+    pub fn into_result<T>(self, v: T) -> Result<T, ConfigErrors> {
+        if self.errors.is_empty() {
+            Ok(v)
+        } else {
+            Err(self)
+        }
+    }
+    pub fn into_messages(self) -> Vec<String> {
+        self.errors.iter().map(|e| e.to_string()).collect()
+    }
+    /// `file: N errors`, the last line of a report on a terminal.
+    pub fn count_line(&self) -> String {
         let n = self.errors.len();
-        write!(
-            f,
+        format!(
             "{}: {n} error{}",
             self.file.display(),
             if n == 1 { "" } else { "s" }
         )
+    }
+}
+
+/// One error a line, in file order.
+impl fmt::Display for ConfigErrors {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, d) in self.errors.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{d}")?;
+        }
+        Ok(())
     }
 }
 
@@ -101,16 +180,37 @@ fn floor_char_boundary(s: &str, mut i: usize) -> usize {
 /// Collects diagnostics against one source text.
 pub struct Sink<'a> {
     pub src: &'a str,
-    pub file: &'a Path,
+    pub file: PathBuf,
     pub list: Vec<Diagnostic>,
 }
 
 impl<'a> Sink<'a> {
-    pub fn new(src: &'a str, file: &'a Path) -> Self {
+    pub fn new(src: &'a str, file: impl AsRef<Path>) -> Self {
         Sink {
             src,
-            file,
+            file: file.as_ref().to_path_buf(),
             list: Vec::new(),
+        }
+    }
+
+    pub fn has_errors(&self) -> bool {
+        self.list.iter().any(|d| d.severity == Severity::Error)
+    }
+
+    /// Errors and warnings apart, each in file order (a default-valued field, with no
+    /// line, last).
+    pub fn into_errors(self) -> ConfigErrors {
+        let (mut errors, mut warnings): (Vec<_>, Vec<_>) = self
+            .list
+            .into_iter()
+            .partition(|d| d.severity == Severity::Error);
+        let order = |d: &Diagnostic| (d.line.unwrap_or(usize::MAX), d.column.unwrap_or(0));
+        errors.sort_by_key(order);
+        warnings.sort_by_key(order);
+        ConfigErrors {
+            file: self.file,
+            errors,
+            warnings,
         }
     }
 
@@ -132,7 +232,7 @@ impl<'a> Sink<'a> {
         self.list.push(Diagnostic {
             severity,
             problem,
-            file: self.file.to_path_buf(),
+            file: self.file.clone(),
             line,
             column,
             field: field.to_string(),
