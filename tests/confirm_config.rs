@@ -74,12 +74,11 @@ fn a_full_gpio_section_reads_back() {
         .find(|d| d.field == "confirm.gpio.chip")
         .expect("host warning");
     assert_eq!((w.severity, w.problem), (Severity::Warning, Problem::Host));
-    // serde reads the same file the same way.
-    let via_serde: config::Config = toml::from_str(src).unwrap();
-    let mut expect = loaded.config.clone();
-    expect.camera = via_serde.camera.clone();
-    expect.interface = via_serde.interface.clone();
-    assert_eq!(via_serde.confirm, expect.confirm);
+    // Every key written was read (the loader is the only schema; nothing else checks it).
+    assert!(c.enabled && c.gpio.active_low);
+    assert_eq!(c.gpio.chip, std::path::Path::new("/dev/gpiochip1"));
+    assert_eq!(c.gpio.debounce_ms, 30);
+    assert_eq!(c.evdev, config::Config::default().confirm.evdev);
 }
 
 #[test]
@@ -122,10 +121,6 @@ fn a_stop_can_never_be_made_to_wait_for_the_switch() {
         let d = find(&errs, "confirm.actions");
         assert_eq!(d.line, Some(2));
         assert!(d.message.contains(stop), "{d}");
-        assert!(
-            toml::from_str::<config::Config>(&src).is_err(),
-            "serde agrees"
-        );
     }
 }
 

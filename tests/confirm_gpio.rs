@@ -130,7 +130,7 @@ fn a_missing_chip_is_retried_not_fatal() {
 }
 
 #[test]
-fn a_chip_path_that_is_not_a_gpio_chip_is_refused_by_the_ioctl() {
+fn a_chip_path_that_is_not_a_gpio_chip_is_refused() {
     // /dev/null opens read-write but is no GPIO chip: the request must fail, not hang.
     let line = LineSettings {
         offset: 0,
@@ -139,5 +139,5 @@ fn a_chip_path_that_is_not_a_gpio_chip_is_refused_by_the_ioctl() {
         bias: Bias::AsIs,
     };
     let e = dgui::confirm::gpio::open(std::path::Path::new("/dev/null"), &line).unwrap_err();
-    assert!(e.to_string().contains("GPIO_V2_GET_LINE_IOCTL"), "{e}");
+    assert!(e.to_string().contains("GPIO line 0 on /dev/null"), "{e}");
 }

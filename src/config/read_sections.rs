@@ -74,10 +74,7 @@ pub fn read_config(root: &Table<'_, '_>) -> Config {
 
     let s = root.section("safety");
     s.field("force_n", &mut c.safety.force_n);
-    s.field(
-        "force_filter_samples",
-        &mut c.safety.force_filter_samples,
-    );
+    s.field("force_filter_samples", &mut c.safety.force_filter_samples);
     s.finish();
 
     let s = root.section("cage");

@@ -6,11 +6,15 @@
 //!
 //! The event's own timestamp is on CLOCK_REALTIME (or whatever the device was set to) and
 //! is not used: presses are stamped on the executive's clock when they are read.
+//!
+//! Records are decoded here from bytes, not by the `evdev` crate, so the reader thread can
+//! be fed by anything that delivers them (a socketpair or FIFO in the tests). The crate
+//! does the EVIOCGRAB; opening stays plain because the crate's open queries the device's
+//! capabilities first, which a FIFO standing in for the device cannot answer.
 
-use std::ffi::CString;
 use std::io;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
-use std::os::unix::ffi::OsStrExt;
+use std::os::fd::{AsFd, OwnedFd};
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::Path;
 
 /// `sizeof(struct input_event)` on 64-bit Linux.
@@ -21,8 +25,6 @@ pub const EV_KEY: u16 = 0x01;
 pub const SYN_DROPPED: u16 = 3;
 /// `KEY_MAX` from input-event-codes.h.
 pub const KEY_MAX: u16 = 0x2ff;
-/// `EVIOCGRAB = _IOW('E', 0x90, int)`.
-pub const EVIOCGRAB: libc::c_ulong = 0x4004_4590;
 
 /// Names accepted for `evdev.key`, with their codes from linux/input-event-codes.h.
 pub const KEY_NAMES: [(&str, u16); 20] = [
@@ -148,27 +150,17 @@ pub fn classify(ev: &InputEvent, key: u16) -> KeyEvent {
 /// desktop session; a device that refuses (not an evdev node, or grabbed by another
 /// process) is reported in the error.
 pub fn open(path: &Path, grab: bool) -> io::Result<OwnedFd> {
-    let c = CString::new(path.as_os_str().as_bytes())
-        .map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "path holds a NUL byte"))?;
-    // SAFETY: c is a valid NUL-terminated string; the returned fd is owned below.
-    let fd = unsafe {
-        libc::open(
-            c.as_ptr(),
-            libc::O_RDONLY | libc::O_NONBLOCK | libc::O_CLOEXEC,
-        )
-    };
-    if fd < 0 {
-        return Err(io::Error::last_os_error());
-    }
-    // SAFETY: fd was just opened and is not owned elsewhere.
-    let fd = unsafe { OwnedFd::from_raw_fd(fd) };
+    let fd: OwnedFd = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK | libc::O_CLOEXEC)
+        .open(path)?
+        .into();
     if grab {
-        // SAFETY: EVIOCGRAB takes an int by value; fd is open.
-        let r = unsafe { libc::ioctl(fd.as_raw_fd(), EVIOCGRAB as _, 1 as libc::c_int) };
-        if r < 0 {
-            let e = io::Error::last_os_error();
-            return Err(io::Error::new(e.kind(), format!("EVIOCGRAB: {e}")));
-        }
+        // The grab belongs to the open file, which our fd keeps open after the crate's
+        // handle (a duplicate, with no ungrab on drop) is gone.
+        evdev::raw_stream::RawDevice::from_fd(fd.as_fd().try_clone_to_owned()?)
+            .and_then(|mut d| d.grab())
+            .map_err(|e| io::Error::new(e.kind(), format!("EVIOCGRAB: {e}")))?;
     }
     Ok(fd)
 }

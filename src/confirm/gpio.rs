@@ -1,8 +1,9 @@
 //! A switch on a GPIO line through the Linux GPIO character device, uAPI v2
-//! (`/dev/gpiochipN`, `GPIO_V2_GET_LINE_IOCTL`). The request asks for edge events on one
-//! input line; the line fd then yields `struct gpio_v2_line_event` records of 48 bytes.
-//! Layouts and numbers are those of linux/gpio.h (checked against the installed header:
-//! request 592 bytes, config 272, event 48, ioctl 0xC250B407).
+//! (`/dev/gpiochipN`). The `gpiocdev` crate makes the line request (input, both edges,
+//! bias, active-low); the line fd then yields `struct gpio_v2_line_event` records of 48
+//! bytes, decoded here from bytes rather than by the crate, because the crate decodes only
+//! through a live `Request` and the reader thread is also fed fake records (a socketpair
+//! in the tests) where no chip exists.
 //!
 //! With `active_low` the kernel inverts the line, and edges are reported on the logical
 //! value: "rising" is then the line going low — a switch to ground reads as rising on press.
@@ -10,79 +11,20 @@
 //! debounce is done here, in software, on the kernel's event timestamps (CLOCK_MONOTONIC by
 //! default) — an edge of either kind within `debounce` of the previously accepted one is a
 //! bounce — and a press edge counts only after an accepted release (or as the first edge).
+//! The kernel's own debounce (`with_debounce_period`) is not used: it filters each edge on
+//! line level only and would not give the "press only after a release" rule.
 
-use std::ffi::CString;
 use std::io;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
-use std::os::unix::ffi::OsStrExt;
+use std::os::fd::{AsFd, OwnedFd};
 use std::path::Path;
 
 use dgui_rt::time::Duration;
 
 /// `sizeof(struct gpio_v2_line_event)`.
 pub const RECORD: usize = 48;
-pub const GPIO_V2_LINES_MAX: usize = 64;
-pub const GPIO_MAX_NAME_SIZE: usize = 32;
-pub const GPIO_V2_LINE_NUM_ATTRS_MAX: usize = 10;
-/// `_IOWR(0xB4, 0x07, struct gpio_v2_line_request)`.
-pub const GPIO_V2_GET_LINE_IOCTL: libc::c_ulong =
-    ioc(3, 0xB4, 0x07, std::mem::size_of::<LineRequest>());
-
-pub const FLAG_ACTIVE_LOW: u64 = 1 << 1;
-pub const FLAG_INPUT: u64 = 1 << 2;
-pub const FLAG_EDGE_RISING: u64 = 1 << 4;
-pub const FLAG_EDGE_FALLING: u64 = 1 << 5;
-pub const FLAG_BIAS_PULL_UP: u64 = 1 << 8;
-pub const FLAG_BIAS_PULL_DOWN: u64 = 1 << 9;
-pub const FLAG_BIAS_DISABLED: u64 = 1 << 10;
-
+/// `enum gpio_v2_line_event_id`.
 pub const EVENT_RISING_EDGE: u32 = 1;
 pub const EVENT_FALLING_EDGE: u32 = 2;
-
-const fn ioc(dir: u64, ty: u64, nr: u64, size: usize) -> libc::c_ulong {
-    ((dir << 30) | ((size as u64) << 16) | (ty << 8) | nr) as libc::c_ulong
-}
-
-/// `struct gpio_v2_line_attribute`; the union is read as its widest member (u64).
-#[repr(C)]
-#[derive(Copy, Clone, Default)]
-pub struct LineAttribute {
-    pub id: u32,
-    pub padding: u32,
-    pub value: u64,
-}
-
-/// `struct gpio_v2_line_config_attribute`.
-#[repr(C)]
-#[derive(Copy, Clone, Default)]
-pub struct LineConfigAttribute {
-    pub attr: LineAttribute,
-    pub mask: u64,
-}
-
-/// `struct gpio_v2_line_config`.
-#[repr(C)]
-#[derive(Copy, Clone, Default)]
-pub struct LineConfig {
-    pub flags: u64,
-    pub num_attrs: u32,
-    pub padding: [u32; 5],
-    pub attrs: [LineConfigAttribute; GPIO_V2_LINE_NUM_ATTRS_MAX],
-}
-
-/// `struct gpio_v2_line_request`.
-#[repr(C)]
-#[derive(Copy, Clone)]
-pub struct LineRequest {
-    pub offsets: [u32; GPIO_V2_LINES_MAX],
-    pub consumer: [u8; GPIO_MAX_NAME_SIZE],
-    pub config: LineConfig,
-    pub num_lines: u32,
-    pub event_buffer_size: u32,
-    pub padding: [u32; 5],
-    /// Filled in by the kernel: the line's fd.
-    pub fd: i32,
-}
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum Edge {
@@ -131,12 +73,13 @@ impl Bias {
         const ALL: [Bias; 4] = [Bias::AsIs, Bias::PullUp, Bias::PullDown, Bias::Disabled];
         Self::NAMES.iter().position(|n| *n == s).map(|i| ALL[i])
     }
-    fn flag(self) -> u64 {
+    fn cdev(self) -> Option<gpiocdev::line::Bias> {
+        use gpiocdev::line::Bias as B;
         match self {
-            Bias::AsIs => 0,
-            Bias::PullUp => FLAG_BIAS_PULL_UP,
-            Bias::PullDown => FLAG_BIAS_PULL_DOWN,
-            Bias::Disabled => FLAG_BIAS_DISABLED,
+            Bias::AsIs => None,
+            Bias::PullUp => Some(B::PullUp),
+            Bias::PullDown => Some(B::PullDown),
+            Bias::Disabled => Some(B::Disabled),
         }
     }
 }
@@ -152,29 +95,19 @@ pub struct LineSettings {
 }
 
 impl LineSettings {
-    pub fn flags(&self) -> u64 {
-        let al = if self.active_low { FLAG_ACTIVE_LOW } else { 0 };
-        FLAG_INPUT | al | FLAG_EDGE_RISING | FLAG_EDGE_FALLING | self.bias.flag()
-    }
-
-    pub fn request(&self, consumer: &str) -> LineRequest {
-        let mut r = LineRequest {
-            offsets: [0; GPIO_V2_LINES_MAX],
-            consumer: [0; GPIO_MAX_NAME_SIZE],
-            config: LineConfig {
-                flags: self.flags(),
-                ..LineConfig::default()
-            },
-            num_lines: 1,
-            // 0 = the kernel's default (16 events per line).
-            event_buffer_size: 0,
-            padding: [0; 5],
-            fd: -1,
-        };
-        r.offsets[0] = self.offset;
-        let n = consumer.len().min(GPIO_MAX_NAME_SIZE - 1);
-        r.consumer[..n].copy_from_slice(&consumer.as_bytes()[..n]);
-        r
+    /// The request as the crate will send it (both edges: see the module comment).
+    pub fn builder(&self, chip: &Path, consumer: &str) -> gpiocdev::request::Builder {
+        let mut b = gpiocdev::Request::builder();
+        b.on_chip(chip)
+            .with_consumer(consumer)
+            .with_line(self.offset)
+            .as_input()
+            .with_edge_detection(gpiocdev::line::EdgeDetection::BothEdges)
+            .with_bias(self.bias.cdev());
+        if self.active_low {
+            b.as_active_low();
+        }
+        b
     }
 }
 
@@ -307,84 +240,51 @@ impl LineDecoder {
 }
 
 /// Requests `line` on `chip` for edge events; returns the line's fd (non-blocking). The
-/// chip fd is closed again: the line fd keeps the request alive.
+/// fd is a duplicate: dropping the crate's `Request` closes its own copy only, and the
+/// line stays requested for as long as the reader holds the duplicate.
 pub fn open(chip: &Path, line: &LineSettings) -> io::Result<OwnedFd> {
-    let c = CString::new(chip.as_os_str().as_bytes())
-        .map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "path holds a NUL byte"))?;
-    // SAFETY: c is NUL-terminated; the fd is owned right below.
-    let raw = unsafe { libc::open(c.as_ptr(), libc::O_RDWR | libc::O_CLOEXEC) };
-    if raw < 0 {
-        return Err(io::Error::last_os_error());
-    }
-    // SAFETY: raw was just opened and is owned by nobody else.
-    let chip_fd = unsafe { OwnedFd::from_raw_fd(raw) };
-    let mut req = line.request("dgui-confirm");
-    // SAFETY: req is a properly laid out gpio_v2_line_request the kernel reads and writes.
-    let r = unsafe {
-        libc::ioctl(
-            chip_fd.as_raw_fd(),
-            GPIO_V2_GET_LINE_IOCTL as _,
-            &mut req as *mut LineRequest,
-        )
-    };
-    if r < 0 {
-        let e = io::Error::last_os_error();
-        return Err(io::Error::new(
-            e.kind(),
-            format!("GPIO_V2_GET_LINE_IOCTL line {}: {e}", line.offset),
-        ));
-    }
-    if req.fd < 0 {
-        return Err(io::Error::other("the kernel returned no line fd"));
-    }
-    // SAFETY: the kernel handed us this fd in req.fd.
-    let fd = unsafe { OwnedFd::from_raw_fd(req.fd) };
-    // SAFETY: F_GETFL/F_SETFL on an open fd.
-    unsafe {
-        let fl = libc::fcntl(fd.as_raw_fd(), libc::F_GETFL);
-        if fl >= 0 {
-            libc::fcntl(fd.as_raw_fd(), libc::F_SETFL, fl | libc::O_NONBLOCK);
-        }
-    }
+    let req = line.builder(chip, "dgui-confirm").request().map_err(|e| {
+        io::Error::other(format!(
+            "GPIO line {} on {}: {e}",
+            line.offset,
+            chip.display()
+        ))
+    })?;
+    let fd = req.as_fd().try_clone_to_owned()?;
+    super::source::set_nonblocking(&fd)?;
     Ok(fd)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::mem::{offset_of, size_of};
 
     #[test]
-    fn struct_layouts_match_linux_gpio_h() {
-        assert_eq!(size_of::<LineAttribute>(), 16);
-        assert_eq!(size_of::<LineConfigAttribute>(), 24);
-        assert_eq!(size_of::<LineConfig>(), 272);
-        assert_eq!(offset_of!(LineConfig, attrs), 32);
-        assert_eq!(size_of::<LineRequest>(), 592);
-        assert_eq!(offset_of!(LineRequest, consumer), 256);
-        assert_eq!(offset_of!(LineRequest, config), 288);
-        assert_eq!(offset_of!(LineRequest, num_lines), 560);
-        assert_eq!(offset_of!(LineRequest, event_buffer_size), 564);
-        assert_eq!(offset_of!(LineRequest, fd), 588);
-        assert_eq!(GPIO_V2_GET_LINE_IOCTL, 0xC250_B407);
-    }
-
-    #[test]
-    fn request_carries_flags_offset_and_consumer() {
+    fn request_asks_for_both_edges_bias_and_active_low() {
+        use gpiocdev::line::{Bias as B, Direction, EdgeDetection};
         let s = LineSettings {
             offset: 17,
             active_low: true,
             edge: Edge::Rising,
             bias: Bias::PullUp,
         };
-        let r = s.request("dgui-confirm");
-        assert_eq!(r.offsets[0], 17);
-        assert_eq!(r.num_lines, 1);
-        assert_eq!(r.config.flags, 0x4 | 0x2 | 0x10 | 0x20 | 0x100);
-        assert_eq!(&r.consumer[..12], b"dgui-confirm");
-        assert_eq!(r.consumer[12], 0);
-        let long = s.request(&"x".repeat(40));
-        assert_eq!(long.consumer[31], 0, "consumer stays NUL-terminated");
+        let cfg = s
+            .builder(Path::new("/dev/gpiochip0"), "dgui-confirm")
+            .config();
+        let lc = cfg.line_config(17).expect("line 17 requested");
+        assert_eq!(lc.direction, Some(Direction::Input));
+        assert_eq!(lc.edge_detection, Some(EdgeDetection::BothEdges));
+        assert_eq!(lc.bias, Some(B::PullUp));
+        assert!(lc.active_low);
+        let as_is = LineSettings {
+            bias: Bias::AsIs,
+            active_low: false,
+            ..s
+        };
+        let cfg = as_is.builder(Path::new("/dev/gpiochip0"), "x").config();
+        let lc = cfg.line_config(17).unwrap();
+        assert_eq!(lc.bias, None);
+        assert!(!lc.active_low);
     }
 
     #[test]

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use nalgebra::Point3;
 
-use super::diagnostic::{ConfigErrors, Diagnostic, Problem};
+use super::diagnostic::{ConfigErrors, Diagnostic};
 use super::tomlwalk::{Ctx, Table};
 
 #[derive(Clone, Debug, PartialEq)]

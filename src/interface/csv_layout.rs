@@ -42,7 +42,8 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
         .map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
     let header = lines.find(|(_, l)| !l.trim().is_empty());
     let Some((hline, header)) = header else {
-        return Err(ConfigErrors::one(Diagnostic::at_line(Problem::OutOfRange, 
+        return Err(ConfigErrors::one(Diagnostic::at_line(
+            Problem::OutOfRange,
             file,
             1,
             "header",
@@ -51,7 +52,8 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
     };
     let cols = split(header);
     if !columns_ok(&cols, |i, c| c == HEADER[i]) {
-        return Err(ConfigErrors::one(Diagnostic::at_line(Problem::OutOfRange, 
+        return Err(ConfigErrors::one(Diagnostic::at_line(
+            Problem::OutOfRange,
             file,
             hline,
             "header",
@@ -71,7 +73,8 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
         }
         let f = split(text);
         if !columns_ok(&f, |_, _| true) {
-            errs.push(Diagnostic::at_line(Problem::OutOfRange, 
+            errs.push(Diagnostic::at_line(
+                Problem::OutOfRange,
                 file,
                 line,
                 "row",
@@ -84,7 +87,8 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
             match f[i].parse::<f64>() {
                 Ok(x) if x.is_finite() => x,
                 _ => {
-                    errs.push(Diagnostic::at_line(Problem::OutOfRange, 
+                    errs.push(Diagnostic::at_line(
+                        Problem::OutOfRange,
                         file,
                         line,
                         HEADER[i],
@@ -98,7 +102,13 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
         let action = match ButtonAction::from_joy_name(&id) {
             Ok(a) => Some(a),
             Err(m) => {
-                errs.push(Diagnostic::at_line(Problem::OutOfRange, file, line, HEADER[0], m));
+                errs.push(Diagnostic::at_line(
+                    Problem::OutOfRange,
+                    file,
+                    line,
+                    HEADER[0],
+                    m,
+                ));
                 None
             }
         };
@@ -111,7 +121,8 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
         let parent = match f[5].parse::<u32>() {
             Ok(p) => p,
             Err(_) => {
-                errs.push(Diagnostic::at_line(Problem::OutOfRange, 
+                errs.push(Diagnostic::at_line(
+                    Problem::OutOfRange,
                     file,
                     line,
                     HEADER[5],
@@ -128,7 +139,8 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
             num(12, &mut errs),
         );
         if f[13].parse::<i64>().is_err() {
-            errs.push(Diagnostic::at_line(Problem::OutOfRange, 
+            errs.push(Diagnostic::at_line(
+                Problem::OutOfRange,
                 file,
                 line,
                 HEADER[13],
@@ -136,7 +148,8 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
             ));
         }
         if errs.len() == before && q.norm() < 1e-6 {
-            errs.push(Diagnostic::at_line(Problem::OutOfRange, 
+            errs.push(Diagnostic::at_line(
+                Problem::OutOfRange,
                 file,
                 line,
                 "q1",
@@ -155,7 +168,8 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
         match buttons.iter().position(|b| b.id == id) {
             Some(bi) => {
                 if buttons[bi].zone != zone {
-                    errs.push(Diagnostic::at_line(Problem::OutOfRange, 
+                    errs.push(Diagnostic::at_line(
+                        Problem::OutOfRange,
                         file,
                         line,
                         "x0",

@@ -60,7 +60,13 @@ impl Diagnostic {
     }
 
     pub fn unreadable(file: impl AsRef<Path>, e: &std::io::Error) -> Self {
-        Diagnostic::at_line(Problem::MissingFile, file, 0, "", format!("cannot read: {e}"))
+        Diagnostic::at_line(
+            Problem::MissingFile,
+            file,
+            0,
+            "",
+            format!("cannot read: {e}"),
+        )
     }
 }
 

@@ -62,10 +62,17 @@ impl Interface {
     ) -> ConfigErrors {
         let mut errs = ConfigErrors::new(file);
         if self.buttons.is_empty() {
-            errs.push(Diagnostic::at_line(Problem::Inconsistent, file, 1, "button", "no buttons defined"));
+            errs.push(Diagnostic::at_line(
+                Problem::Inconsistent,
+                file,
+                1,
+                "button",
+                "no buttons defined",
+            ));
         }
         if self.buttons.len() > MAX_BUTTONS {
-            errs.push(Diagnostic::at_line(Problem::Inconsistent, 
+            errs.push(Diagnostic::at_line(
+                Problem::Inconsistent,
                 file,
                 line_of_button(MAX_BUTTONS),
                 "button",
@@ -80,7 +87,8 @@ impl Interface {
         for (i, b) in self.buttons.iter().enumerate() {
             let line = line_of_button(i);
             if let Some(&j) = seen.get(b.id.as_str()) {
-                errs.push(Diagnostic::at_line(Problem::Inconsistent, 
+                errs.push(Diagnostic::at_line(
+                    Problem::Inconsistent,
                     file,
                     line,
                     "id",
@@ -94,7 +102,8 @@ impl Interface {
                 seen.insert(&b.id, i);
             }
             if b.parents.len() > MAX_PARENTS {
-                errs.push(Diagnostic::at_line(Problem::Inconsistent, 
+                errs.push(Diagnostic::at_line(
+                    Problem::Inconsistent,
                     file,
                     line,
                     "parents",
@@ -108,7 +117,8 @@ impl Interface {
             let mut parents = BTreeSet::new();
             for p in &b.parents {
                 if p.marker >= n_ids {
-                    errs.push(Diagnostic::at_line(Problem::Inconsistent, 
+                    errs.push(Diagnostic::at_line(
+                        Problem::Inconsistent,
                         file,
                         line,
                         "marker",
@@ -121,7 +131,8 @@ impl Interface {
                     ));
                 }
                 if !parents.insert(p.marker) {
-                    errs.push(Diagnostic::at_line(Problem::Inconsistent, 
+                    errs.push(Diagnostic::at_line(
+                        Problem::Inconsistent,
                         file,
                         line,
                         "marker",
@@ -130,7 +141,8 @@ impl Interface {
                 }
             }
             if b.zone.width() < 1e-3 || b.zone.height() < 1e-3 {
-                errs.push(Diagnostic::at_line(Problem::Inconsistent, 
+                errs.push(Diagnostic::at_line(
+                    Problem::Inconsistent,
                     file,
                     line,
                     "zone",

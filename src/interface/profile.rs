@@ -9,7 +9,7 @@ use dgui_rt::time::Duration;
 use nalgebra::Vector3;
 
 use super::button::DwellKind;
-use super::diagnostic::{ConfigErrors, Diagnostic, Problem};
+use super::diagnostic::{ConfigErrors, Diagnostic};
 use super::tomlwalk::{Ctx, Table};
 
 /// Reference speeds above the end-effector limit (design §4: 0.6 m/s) are refused.

@@ -124,7 +124,8 @@ pub fn parse(path: &Path, src: &str) -> Result<VisionConfig, ConfigErrors> {
                 }
             },
             Err(e) => {
-                errs.push(Diagnostic::at_line(Problem::MissingFile, 
+                errs.push(Diagnostic::at_line(
+                    Problem::MissingFile,
                     &file,
                     line,
                     "buttons_csv",

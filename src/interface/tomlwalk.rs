@@ -59,9 +59,7 @@ impl<'s> Ctx<'s> {
         let (doc, syntax) = DeTable::parse_recoverable(self.src);
         for e in &syntax {
             let span = e.span();
-            let field = span
-                .as_ref()
-                .map_or("", |s| key_on_line(self.src, s.start));
+            let field = span.as_ref().map_or("", |s| key_on_line(self.src, s.start));
             self.report(
                 Problem::Syntax,
                 span,
@@ -208,7 +206,10 @@ impl<'c, 's> Table<'c, 's> {
             Some(v) => match v.value.get_ref() {
                 DeValue::Table(t) => {
                     let span = v.value.span();
-                    self.ctx.spans.borrow_mut().insert(path.clone(), span.clone());
+                    self.ctx
+                        .spans
+                        .borrow_mut()
+                        .insert(path.clone(), span.clone());
                     Table::new(self.ctx, Some(t), Some(span), path)
                 }
                 other => {
@@ -239,7 +240,7 @@ impl<'c, 's> Table<'c, 's> {
     /// Report every key that nobody asked for, with the known key it most likely meant.
     pub fn finish(self) {
         let Some(table) = self.table else { return };
-        let known = self.known.into_inner();
+        let known = std::mem::take(&mut *self.known.borrow_mut());
         for (k, _) in table.iter() {
             let name: &str = k.get_ref();
             if known.iter().any(|n| n == name) {

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use dgui_rt::cage::Cage;
 use dgui_rt::settings::{Boost, Settings};
 
-use super::diagnostic::{ConfigErrors, Diagnostic, Problem};
+use super::diagnostic::{ConfigErrors, Diagnostic};
 use super::profile::Profile;
 use super::tomlwalk::{Ctx, Table};
 
