@@ -179,21 +179,24 @@ parents = [
 "#;
     let e = toml_errors(text);
     for want in [
-        "bad.toml:3: markers.dictionary: unknown dictionary 'DICT_9X9_50'",
-        "bad.toml:4: markers.side_mm: must be > 0",
-        "bad.toml:8: button[0].joy: axis sign must be +1 or -1",
-        "bad.toml:9: button[0].zone_mm: expected 4 numbers, found 3",
-        "bad.toml:15: button[1].action: unknown action 'gripper_opne'",
-        "bad.toml:16: button[1].dwell: unknown dwell 'slow'",
-        "bad.toml:18: button[1].colour: unknown key",
-        "bad.toml:20: button[1].parents[0].position_mm: expected 3 numbers, found 2",
-        "bad.toml:21: button[1].parents[1].marker: expected an integer, found string",
+        "bad.toml:3:14: markers.dictionary: unknown dictionary 'DICT_9X9_50'",
+        "bad.toml:4:11: markers.side_mm: must be > 0",
+        "bad.toml:8:7: button[0].joy: axis sign must be +1 or -1",
+        "bad.toml:9:11: button[0].zone_mm: expected an array of 4 numbers, found array of 3",
+        "bad.toml:15:10: button[1].action: unknown action 'gripper_opne'",
+        "bad.toml:16:9: button[1].dwell: unknown dwell 'slow'",
+        "bad.toml:18:1: button[1].colour: unknown key 'colour' in [button[1]] (known: id,",
+        "bad.toml:20:32: button[1].parents[0].position_mm: expected an array of 3 numbers, found array of 2",
+        "bad.toml:21:14: button[1].parents[1].marker: expected an integer, found string \"ten\"",
         "bad.toml:1: camera: ",
     ] {
         assert!(e.contains(want), "missing «{want}» in:\n{e}");
     }
     let e = toml_errors("[[button]]\nid = \"x\"\nzone_mm = [1, 2, 3, 4\n");
-    assert!(e.starts_with("bad.toml:3: zone_mm: "), "{e}");
+    assert!(
+        e.starts_with("bad.toml:3:22: zone_mm: TOML syntax: "),
+        "{e}"
+    );
 }
 
 #[test]

@@ -243,10 +243,13 @@ mod tests {
         let e = CameraModel::from_toml_str("cam.toml", src).unwrap_err();
         let s = e.to_string();
         assert!(
-            s.contains("cam.toml:3: camera.height: expected an integer"),
+            s.contains("cam.toml:3:10: camera.height: expected an integer"),
             "{s}"
         );
-        assert!(s.contains("cam.toml:4: camera.fx: must be > 0"), "{s}");
-        assert!(s.contains("cam.toml:8: camera.zoom: unknown key"), "{s}");
+        assert!(s.contains("cam.toml:4:6: camera.fx: must be > 0"), "{s}");
+        assert!(
+            s.contains("cam.toml:8:1: camera.zoom: unknown key 'zoom' in [camera]"),
+            "{s}"
+        );
     }
 }

@@ -242,9 +242,9 @@ mod tests {
         let e = Profile::from_toml_str("p.toml", src)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("p.toml:2: profile.v_ref: each speed"), "{e}");
+        assert!(e.contains("p.toml:2:9: profile.v_ref: each speed"), "{e}");
         assert!(
-            e.contains("p.toml:6: profile.continuous.a_off: OffAboveOn"),
+            e.contains("p.toml:6:9: profile.continuous.a_off: OffAboveOn"),
             "{e}"
         );
         let src =

@@ -300,10 +300,10 @@ steps = [
         let e = UserProfile::from_str("bob.toml", src, &Cage::PAPER)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("bob.toml:2: speed.slow: must be in"), "{e}");
-        assert!(e.contains("bob.toml:4: home.position_m:"), "{e}");
+        assert!(e.contains("bob.toml:2:8: speed.slow: must be in"), "{e}");
+        assert!(e.contains("bob.toml:4:14: home.position_m:"), "{e}");
         assert!(e.contains("outside the cage"), "{e}");
-        assert!(e.contains("bob.toml:7: macro[0].steps"), "{e}");
+        assert!(e.contains("bob.toml:7:25: macro[0].steps"), "{e}");
         assert!(e.contains("twist"), "{e}");
     }
 }
