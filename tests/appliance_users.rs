@@ -151,7 +151,7 @@ fn users_switch_live_and_home_and_macros_drive_the_simulated_panda() {
     .unwrap();
     let r = svc.ask("user broken");
     let e = r["error"].as_str().unwrap_or_default();
-    assert!(e.contains("broken.toml:2: speed.fast"), "{r}");
+    assert!(e.contains("broken.toml:2:8: speed.fast"), "{r}");
     assert!(svc.ask("user")["reply"]
         .as_str()
         .unwrap()
