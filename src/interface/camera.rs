@@ -6,7 +6,7 @@ use std::path::Path;
 
 use nalgebra::Point3;
 
-use super::error::{ConfigError, ConfigErrors};
+use super::diagnostic::{ConfigErrors, Diagnostic};
 use super::tomlwalk::{Ctx, Table};
 
 #[derive(Clone, Debug, PartialEq)]
@@ -135,7 +135,7 @@ impl CameraModel {
     pub fn from_toml_file(path: &Path) -> Result<Self, ConfigErrors> {
         let file = path.display().to_string();
         let src = std::fs::read_to_string(path)
-            .map_err(|e| ConfigErrors::one(ConfigError::new(&file, 0, "file", e.to_string())))?;
+            .map_err(|e| ConfigErrors::one(Diagnostic::unreadable(path, &e)))?;
         Self::from_toml_str(&file, &src)
     }
 
@@ -243,10 +243,13 @@ mod tests {
         let e = CameraModel::from_toml_str("cam.toml", src).unwrap_err();
         let s = e.to_string();
         assert!(
-            s.contains("cam.toml:3: camera.height: expected an integer"),
+            s.contains("cam.toml:3:10: camera.height: expected an integer"),
             "{s}"
         );
-        assert!(s.contains("cam.toml:4: camera.fx: must be > 0"), "{s}");
-        assert!(s.contains("cam.toml:8: camera.zoom: unknown key"), "{s}");
+        assert!(s.contains("cam.toml:4:6: camera.fx: must be > 0"), "{s}");
+        assert!(
+            s.contains("cam.toml:8:1: camera.zoom: unknown key 'zoom' in [camera]"),
+            "{s}"
+        );
     }
 }
