@@ -289,9 +289,10 @@ fn two_hundred_idle_clients_do_not_lock_out_a_disarm() {
     let mut idle: Vec<UnixStream> = (0..200)
         .map(|_| UnixStream::connect(&svc.control).expect("connect never refused"))
         .collect();
-    // Some of them start a request and never finish it.
+    // Some of them start a request and never finish it (those the service already closed
+    // to make room refuse the write; that is fine).
     for s in idle.iter_mut().step_by(3) {
-        s.write_all(b"arm").unwrap();
+        let _ = s.write_all(b"arm");
     }
     std::thread::sleep(Duration::from_millis(200));
     let t0 = std::time::Instant::now();

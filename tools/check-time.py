@@ -16,8 +16,8 @@ from pathlib import Path
 
 # Path prefixes relative to the crate root, each with the reason it may read the OS clock.
 ALLOW = {
-    "src/sim/": "being changed on another branch; converted after that merge",
-    "src/exec/vision_hook.rs": "being changed on another branch; converted after that merge",
+    "src/sim/ycb/virtual_session.rs": "per-stage stopwatches of this process at ns resolution (µs would round away a 4 µs robot step)",
+    "src/sim/glasses/lockstep.rs": "per-stage stopwatches of this process at ns resolution",
     "src/bench/core.rs": "times one executive tick of this process at ns resolution",
     "src/bench/gaze.rs": "parse/demux throughput of this process at ns resolution",
     "src/bench/vision.rs": "render/detect wall time of this process beside its CPU time",

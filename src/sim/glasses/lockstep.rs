@@ -13,6 +13,7 @@
 //! ([`LockstepGlassesConfig::frame_latency_us`], what the ffmpeg decoder's one-picture
 //! hold costs live), with PTS on the 90 kHz grid of its capture time.
 
+// Stage stopwatches use std::time::Instant on purpose: ns resolution (tools/check-time.py).
 use std::collections::VecDeque;
 
 use dgui_rt::time::Instant;

@@ -31,7 +31,9 @@ use std::net::{IpAddr, SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::{monotonic_now, Instant};
 
 use anyhow::Context;
 use streams::{camera_loop, control_loop, gaze_loop, start_streaming_encoder};
@@ -140,7 +142,7 @@ impl Shared {
         let timeout = Duration::from_millis(self.cfg.keepalive_timeout_ms);
         let mut p = self.peers.lock().unwrap_or_else(|e| e.into_inner());
         let list = if video { &mut p.video } else { &mut p.data };
-        list.retain(|(_, seen)| seen.elapsed() <= timeout);
+        list.retain(|(_, seen)| (monotonic_now() - *seen).as_std() <= timeout);
         list.iter().map(|(a, _)| *a).collect()
     }
 
@@ -182,7 +184,7 @@ impl SimGlasses {
             stats: Mutex::default(),
             vanished: Arc::new(AtomicBool::new(false)),
             stop: Arc::new(AtomicBool::new(false)),
-            t0: Instant::now(),
+            t0: monotonic_now(),
             fanout: Arc::default(),
         });
         let mut threads = Vec::new();

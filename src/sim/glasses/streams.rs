@@ -4,7 +4,9 @@
 use std::collections::VecDeque;
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::{monotonic_now, Duration as RtDuration, Instant};
 
 use opencv::core::{Mat, Scalar, CV_8UC3};
 
@@ -41,7 +43,7 @@ pub(super) fn control_loop(s: &Shared) {
         *counter += 1;
         list.retain(|(a, _)| *a != from);
         match req.as_ref().map(|(_, op)| op.as_str()) {
-            Some("start") => list.push((from, Instant::now())),
+            Some("start") => list.push((from, monotonic_now())),
             Some("stop") => {}
             _ => st.bad_requests += 1,
         }
@@ -54,11 +56,11 @@ fn wait_until(s: &Shared, due: Instant) -> bool {
         if s.stop.load(Ordering::Relaxed) {
             return false;
         }
-        let now = Instant::now();
+        let now = monotonic_now();
         if now >= due {
             return true;
         }
-        std::thread::sleep((due - now).min(Duration::from_millis(50)));
+        std::thread::sleep((due - now).as_std().min(Duration::from_millis(50)));
     }
 }
 
@@ -73,10 +75,10 @@ pub(super) fn gaze_loop(s: &Shared, mut producer: Box<dyn GazeProducer>) {
     let period_us = 1_000_000 / u64::from(s.cfg.gaze_hz);
     let mut i: u64 = 0;
     loop {
-        let elapsed_now = s.t0.elapsed().as_micros() as u64;
+        let elapsed_now = (monotonic_now() - s.t0).as_micros();
         i = catch_up(i, period_us, elapsed_now);
         let elapsed_us = i * period_us;
-        if !wait_until(s, s.t0 + Duration::from_micros(elapsed_us)) {
+        if !wait_until(s, s.t0 + RtDuration::from_micros(elapsed_us)) {
             return;
         }
         let t = SimTime {
@@ -180,10 +182,10 @@ pub(super) fn camera_loop(
     };
     let mut n: u64 = 0;
     loop {
-        let elapsed_now = s.t0.elapsed().as_micros() as u64;
+        let elapsed_now = (monotonic_now() - s.t0).as_micros();
         n = catch_up(n, period_us, elapsed_now);
         let elapsed_us = n * period_us;
-        if !wait_until(s, s.t0 + Duration::from_micros(elapsed_us)) {
+        if !wait_until(s, s.t0 + RtDuration::from_micros(elapsed_us)) {
             break;
         }
         let t = SimTime {

@@ -5,7 +5,9 @@
 
 use std::io::{self, ErrorKind, Read, Write};
 use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream, UdpSocket};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::monotonic_now;
 
 use dgui_rt::fci::{
     self, CommandHeader, ConnectRequest, ConnectResponse, ConnectStatus, RobotCommand, RobotState,
@@ -40,7 +42,7 @@ impl ScriptedRobot {
     /// Waits for the client's TCP connection.
     pub fn accept(&mut self, timeout: Duration) -> io::Result<SocketAddr> {
         self.listener.set_nonblocking(true)?;
-        let deadline = Instant::now() + timeout;
+        let deadline = monotonic_now() + timeout.into();
         loop {
             match self.listener.accept() {
                 Ok((s, peer)) => {
@@ -50,7 +52,7 @@ impl ScriptedRobot {
                     return Ok(peer);
                 }
                 Err(e) if e.kind() == ErrorKind::WouldBlock => {
-                    if Instant::now() >= deadline {
+                    if monotonic_now() >= deadline {
                         return Err(io::Error::new(ErrorKind::TimedOut, "no client connected"));
                     }
                     std::thread::sleep(Duration::from_millis(2));

@@ -132,7 +132,7 @@ pub fn main(a: Args, wiring: crate::exec::engine::Wiring) -> anyhow::Result<Exit
                 progress_stderr: true,
                 ..SessionOptions::default()
             };
-            let t = std::time::Instant::now();
+            let t = dgui_rt::time::monotonic_now();
             let (r, sim_s) = match a.clock {
                 Clock::Real => {
                     let r = run_session(&o, wiring)?;
@@ -145,7 +145,7 @@ pub fn main(a: Args, wiring: crate::exec::engine::Wiring) -> anyhow::Result<Exit
                     (v.result, v.sim_s)
                 }
             };
-            let wall_s = t.elapsed().as_secs_f64();
+            let wall_s = (dgui_rt::time::monotonic_now() - t).as_secs_f64();
             sim_total += sim_s;
             wall_total += wall_s;
             eprintln!(

@@ -10,7 +10,9 @@ use std::net::IpAddr;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::monotonic_now;
 
 use anyhow::Context;
 use nalgebra::Vector3;
@@ -327,7 +329,7 @@ fn watch_session(
 ) -> anyhow::Result<SessionResult> {
     let n = o.blocks;
     // Wait for the controller: robot connected, glasses streaming to it.
-    let up_by = Instant::now() + Duration::from_secs(40);
+    let up_by = monotonic_now() + Duration::from_secs(40).into();
     loop {
         anyhow::ensure!(!ctl.is_finished(), "the controller stopped during start-up");
         let st = glasses.stats();
@@ -336,7 +338,7 @@ fn watch_session(
             break;
         }
         anyhow::ensure!(
-            Instant::now() < up_by,
+            monotonic_now() < up_by,
             "the controller did not come up within 40 s (robot client {:?}, glasses peers {}/{})",
             w.robot_client,
             st.data_peers,
@@ -359,7 +361,7 @@ fn watch_session(
     }
     let mut tl = Timeline::new(n);
     let mut last_release = t0;
-    let deadline = Instant::now() + Duration::from_secs_f64(o.timeout_s);
+    let deadline = monotonic_now() + Duration::from_secs_f64(o.timeout_s).into();
     let (mut rearms, mut gave_up) = (0, 0);
     let mut reflexes = Vec::new();
     let mut reflexes_seen = w0.link.reflexes;
@@ -443,7 +445,7 @@ fn watch_session(
         if shared.done.load(Ordering::Acquire) {
             break;
         }
-        if Instant::now() > deadline {
+        if monotonic_now() > deadline {
             timed_out = true;
             break;
         }

@@ -33,6 +33,8 @@
 //! scheduling jitter, and H.264: the rendered frame is handed to detection as decoded,
 //! one frame period (40 ms) after capture.
 
+// The stage stopwatches use std::time::Instant on purpose: ns resolution (see
+// tools/check-time.py); simulated time itself comes only from the lockstep driver.
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};

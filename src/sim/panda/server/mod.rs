@@ -14,7 +14,9 @@ use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream, UdpSocket};
 use std::os::fd::{AsRawFd, RawFd};
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use dgui_rt::time::{monotonic_now, Duration as RtDuration, Instant};
 
 use tracing::{debug, info, warn};
 
@@ -42,7 +44,7 @@ mod sockets;
 pub(super) use sockets::Sockets;
 use sockets::{ReadOutcome, Session};
 
-const PERIOD_NS: u64 = 1_000_000;
+const PERIOD_US: u64 = 1_000;
 
 struct Server {
     cfg: SimConfig,
@@ -112,23 +114,23 @@ pub(super) fn run(cfg: SimConfig, sockets: Sockets, shared: Arc<Shared>) {
         was_moving: false,
     };
     s.publish();
-    let t0 = Instant::now();
+    let t0 = monotonic_now();
     let mut done: u64 = 0;
     while !s.shared.shutdown.load(Ordering::Acquire) {
-        let deadline = t0 + Duration::from_nanos(PERIOD_NS * (done + 1));
+        let deadline = t0 + RtDuration::from_micros(PERIOD_US * (done + 1));
         loop {
             s.service();
-            let now = Instant::now();
+            let now = monotonic_now();
             if now >= deadline {
                 break;
             }
             let fds = s.fds();
             let n = fds.1;
-            if poll::wait(&fds.0[..n], deadline - now).is_err() {
+            if poll::wait(&fds.0[..n], (deadline - now).as_std()).is_err() {
                 std::thread::sleep(Duration::from_micros(100));
             }
         }
-        let due = (t0.elapsed().as_nanos() / PERIOD_NS as u128) as u64;
+        let due = (monotonic_now() - t0).as_micros() / PERIOD_US;
         let late = due.saturating_sub(done + 1);
         if late > 0 {
             // A real robot is never late. When the host starves the simulator, the
@@ -364,7 +366,7 @@ impl Server {
                 }
                 Err(_) => return,
             };
-            let now = Instant::now();
+            let now = monotonic_now();
             let client = self.robot.as_ref().and_then(|s| s.udp_to);
             if Some(from) != client {
                 self.stats.foreign += 1;
@@ -394,7 +396,7 @@ impl Server {
             self.newest_command_id = cmd.message_id;
             if let Some((id, at, false)) = self.last_sent {
                 if id == cmd.message_id {
-                    let us = now.saturating_duration_since(at).as_micros() as u64;
+                    let us = now.saturating_since(at).as_micros();
                     if let Ok(mut h) = self.shared.rtt.lock() {
                         h.record(us);
                     }
@@ -414,7 +416,7 @@ impl Server {
         }
         if self.sockets.robot_udp.send_to(&self.state_buf, to).is_ok() {
             self.stats.states_sent += 1;
-            self.last_sent = Some((self.core.now_ms, Instant::now(), false));
+            self.last_sent = Some((self.core.now_ms, monotonic_now(), false));
         }
     }
 
