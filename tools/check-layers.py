@@ -10,7 +10,7 @@ import re
 import sys
 
 LAYERS = [
-    ["interface"],
+    ["interface", "sys"],
     ["robot", "gaze", "vision", "render", "confirm", "feedback"],
     ["config"],
     ["contract"],

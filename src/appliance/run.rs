@@ -272,6 +272,11 @@ pub fn run(
         .map_or(Duration::ZERO, |t| opts.clock.since(t).as_std());
     let rt_clean = stop_rt(rt, opts.stop_budget.saturating_sub(used));
     runtime.shutdown_timeout(Duration::from_millis(200));
+    // A hook that missed its budget may still own a child (ffmpeg): none outlives us.
+    let left = crate::sys::children::kill_all();
+    if left > 0 {
+        tracing::warn!("{left} child process(es) still running at exit: killed");
+    }
     match (&end, rt_clean) {
         (End::Signal(_), true) => {
             tracing::info!("stopped");

@@ -66,13 +66,14 @@ impl Lights {
 
     /// Starts the program for `cue` and returns at once.
     fn spawn(&self, cue: &Cue) -> std::io::Result<std::process::Child> {
-        Command::new(&self.program)
-            .args(args(cue))
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            // Its complaints belong in the service's journal.
-            .stderr(Stdio::inherit())
-            .spawn()
+        crate::sys::children::spawn(
+            Command::new(&self.program)
+                .args(args(cue))
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                // Its complaints belong in the service's journal.
+                .stderr(Stdio::inherit()),
+        )
     }
 
     pub fn fire(&mut self, cue: &Cue, now: Instant) {
@@ -124,36 +125,13 @@ impl Lights {
         let timeout = self.timeout;
         let stats = &mut self.stats;
         let program = &self.program;
-        self.running
-            .retain_mut(|(child, started)| match child.try_wait() {
-                Ok(Some(status)) => {
-                    if status.success() {
-                        stats.exited_ok += 1;
-                    } else {
-                        stats.exited_failed += 1;
-                        tracing::debug!("lights: {} exited with {status}", program.display());
-                    }
-                    false
-                }
-                Ok(None) if now.saturating_since(*started).as_std() >= timeout => {
-                    let _ = child.kill();
-                    // SIGKILL cannot be ignored: this wait returns promptly.
-                    let _ = child.wait();
-                    stats.killed += 1;
-                    tracing::warn!(
-                        "lights: {} still running after {} ms: killed",
-                        program.display(),
-                        timeout.as_millis()
-                    );
-                    false
-                }
-                Ok(None) => true,
-                Err(_) => {
-                    let _ = child.kill();
-                    let _ = child.wait();
-                    false
-                }
-            });
+        self.running.retain_mut(|(child, started)| {
+            let keep = reap_one(child, started, now, timeout, stats, program);
+            if !keep {
+                crate::sys::children::reaped(child.id());
+            }
+            keep
+        });
     }
 
     pub fn running(&self) -> usize {
@@ -163,12 +141,53 @@ impl Lights {
     /// Kills whatever still runs (service stopping).
     pub fn shutdown(&mut self) {
         for (mut c, _) in self.running.drain(..) {
-            if let Ok(Some(_)) = c.try_wait() {
-                continue;
+            let done = matches!(c.try_wait(), Ok(Some(_)));
+            if !done {
+                let _ = c.kill();
+                let _ = c.wait();
+                self.stats.killed += 1;
             }
-            let _ = c.kill();
-            let _ = c.wait();
-            self.stats.killed += 1;
+            crate::sys::children::reaped(c.id());
+        }
+    }
+}
+
+/// One running light program: false once it has ended (exited, or killed past `timeout`).
+fn reap_one(
+    child: &mut std::process::Child,
+    started: &Instant,
+    now: Instant,
+    timeout: std::time::Duration,
+    stats: &mut LightStats,
+    program: &std::path::Path,
+) -> bool {
+    match child.try_wait() {
+        Ok(Some(status)) => {
+            if status.success() {
+                stats.exited_ok += 1;
+            } else {
+                stats.exited_failed += 1;
+                tracing::debug!("lights: {} exited with {status}", program.display());
+            }
+            false
+        }
+        Ok(None) if now.saturating_since(*started).as_std() >= timeout => {
+            let _ = child.kill();
+            // SIGKILL cannot be ignored: this wait returns promptly.
+            let _ = child.wait();
+            stats.killed += 1;
+            tracing::warn!(
+                "lights: {} still running after {} ms: killed",
+                program.display(),
+                timeout.as_millis()
+            );
+            false
+        }
+        Ok(None) => true,
+        Err(_) => {
+            let _ = child.kill();
+            let _ = child.wait();
+            false
         }
     }
 }

@@ -124,33 +124,34 @@ impl H264Decoder {
             width > 0 && height > 0 && width % 2 == 0 && height % 2 == 0,
             "bad size {width}x{height}"
         );
-        let mut child = Command::new("ffmpeg")
-            .args(["-hide_banner", "-nostdin", "-loglevel", "error"])
-            .args(["-probesize", "32", "-analyzeduration", "0"])
-            .args(["-threads", "1", "-f", "h264", "-i", "pipe:0"])
-            .args([
-                "-vf",
-                &format!("scale={width}:{height}"),
-                "-fps_mode",
-                "passthrough",
-            ])
-            // Output side single-threaded too: see the module comment.
-            .args([
-                "-threads",
-                "1",
-                "-pix_fmt",
-                "bgr24",
-                "-f",
-                "rawvideo",
-                "-flush_packets",
-                "1",
-                "pipe:1",
-            ])
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .context("starting ffmpeg (apt package ffmpeg) for H.264 decoding")?;
+        let mut child = crate::sys::children::spawn(
+            Command::new("ffmpeg")
+                .args(["-hide_banner", "-nostdin", "-loglevel", "error"])
+                .args(["-probesize", "32", "-analyzeduration", "0"])
+                .args(["-threads", "1", "-f", "h264", "-i", "pipe:0"])
+                .args([
+                    "-vf",
+                    &format!("scale={width}:{height}"),
+                    "-fps_mode",
+                    "passthrough",
+                ])
+                // Output side single-threaded too: see the module comment.
+                .args([
+                    "-threads",
+                    "1",
+                    "-pix_fmt",
+                    "bgr24",
+                    "-f",
+                    "rawvideo",
+                    "-flush_packets",
+                    "1",
+                    "pipe:1",
+                ])
+                .stdin(Stdio::piped())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped()),
+        )
+        .context("starting ffmpeg (apt package ffmpeg) for H.264 decoding")?;
         let mut stdin = child.stdin.take().context("ffmpeg stdin")?;
         let mut stdout = child.stdout.take().context("ffmpeg stdout")?;
         let stderr = child.stderr.take().context("ffmpeg stderr")?;
@@ -278,6 +279,7 @@ impl Drop for H264Decoder {
         self.feed = None;
         let _ = self.child.kill();
         let _ = self.child.wait();
+        crate::sys::children::reaped(self.child.id());
         for t in self.threads.drain(..) {
             let _ = t.join();
         }

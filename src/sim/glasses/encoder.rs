@@ -30,55 +30,54 @@ impl Encoder {
             width > 0 && height > 0 && width % 2 == 0 && height % 2 == 0 && fps > 0,
             "bad video format {width}x{height}@{fps}"
         );
-        let mut child = Command::new("ffmpeg")
-            .args(["-hide_banner", "-nostdin", "-loglevel", "error"])
-            .args([
-                "-f",
-                "rawvideo",
-                "-pix_fmt",
-                "bgr24",
-                "-s",
-                &format!("{width}x{height}"),
-            ])
-            .args(["-r", &fps.to_string(), "-i", "pipe:0"])
-            .args([
-                "-c:v",
-                "libx264",
-                "-preset",
-                "ultrafast",
-                "-tune",
-                "zerolatency",
-                "-threads",
-                "1",
-            ])
-            .args([
-                "-g",
-                &fps.to_string(),
-                "-bf",
-                "0",
-                "-pix_fmt",
-                "yuv420p",
-                "-fps_mode",
-                "passthrough",
-            ])
-            .args([
-                "-f",
-                "mpegts",
-                "-muxdelay",
-                "0",
-                "-muxpreload",
-                "0",
-                "-flush_packets",
-                "1",
-                "pipe:1",
-            ])
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .context(
-                "starting ffmpeg (apt package ffmpeg, with libx264) for the simulated camera",
-            )?;
+        let mut child = crate::sys::children::spawn(
+            Command::new("ffmpeg")
+                .args(["-hide_banner", "-nostdin", "-loglevel", "error"])
+                .args([
+                    "-f",
+                    "rawvideo",
+                    "-pix_fmt",
+                    "bgr24",
+                    "-s",
+                    &format!("{width}x{height}"),
+                ])
+                .args(["-r", &fps.to_string(), "-i", "pipe:0"])
+                .args([
+                    "-c:v",
+                    "libx264",
+                    "-preset",
+                    "ultrafast",
+                    "-tune",
+                    "zerolatency",
+                    "-threads",
+                    "1",
+                ])
+                .args([
+                    "-g",
+                    &fps.to_string(),
+                    "-bf",
+                    "0",
+                    "-pix_fmt",
+                    "yuv420p",
+                    "-fps_mode",
+                    "passthrough",
+                ])
+                .args([
+                    "-f",
+                    "mpegts",
+                    "-muxdelay",
+                    "0",
+                    "-muxpreload",
+                    "0",
+                    "-flush_packets",
+                    "1",
+                    "pipe:1",
+                ])
+                .stdin(Stdio::piped())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped()),
+        )
+        .context("starting ffmpeg (apt package ffmpeg, with libx264) for the simulated camera")?;
         let stdin = child.stdin.take().context("ffmpeg stdin")?;
         let mut stdout = child.stdout.take().context("ffmpeg stdout")?;
         let stderr = child.stderr.take().context("ffmpeg stderr")?;
@@ -142,6 +141,7 @@ impl Encoder {
     pub fn finish(mut self) -> anyhow::Result<()> {
         self.stdin = None;
         let status = self.child.wait()?;
+        crate::sys::children::reaped(self.child.id());
         for t in self.threads.drain(..) {
             let _ = t.join();
         }
@@ -155,6 +155,7 @@ impl Drop for Encoder {
         self.stdin = None;
         let _ = self.child.kill();
         let _ = self.child.wait();
+        crate::sys::children::reaped(self.child.id());
         for t in self.threads.drain(..) {
             let _ = t.join();
         }
