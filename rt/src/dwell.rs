@@ -111,8 +111,20 @@ impl Dwell {
     }
 
     /// One gaze sample at `now`: `looked` says whether the gaze point is inside the zone.
+    ///
+    /// A sample no newer than the last one carries no gaze time and leaves the state as it
+    /// is: were `last` to go back with it, the next fresh sample would be credited the
+    /// time since the old one, and re-sent datagrams once fired a 2 s dwell in 1.5 s.
     pub fn step(&mut self, profile: &DwellProfile, looked: bool, now: Instant) -> DwellOutput {
         let dt = match self.last {
+            Some(prev) if now <= prev => {
+                return DwellOutput {
+                    activation: self.activation,
+                    active: self.active,
+                    rose: false,
+                    fell: false,
+                }
+            }
             Some(prev) => now.saturating_since(prev).min(MAX_SAMPLE_GAP),
             None => Duration::ZERO,
         };
@@ -277,6 +289,41 @@ mod tests {
                     if t + j * 1000 > budget { break; }
                     t += j * 1000;
                     prop_assert!(!d.step(&p, true, Instant::from_micros(t)).rose);
+                }
+            }
+        }
+
+        /// The deliberate (arm) dwell never fires before the honest stream has covered
+        /// its full time in the zone, however the samples are duplicated, reordered
+        /// (each moved back by up to `max_delay` places) or lost.
+        #[test]
+        fn deliberate_dwell_needs_its_full_time_whatever_the_sample_order(
+            edits in proptest::collection::vec((0u8..4, 0usize..40), 150..400),
+        ) {
+            let p = DwellProfile::DELIBERATE;
+            let honest: Vec<u64> = (0..150u64).map(|i| i * GAZE_PERIOD_MS * 1000).collect();
+            // Perturb: 0 = keep, 1 = drop, 2 = duplicate now, 3 = re-send it `k` later.
+            let mut stream: Vec<(usize, u64)> = Vec::new();
+            for (i, &t) in honest.iter().enumerate() {
+                let (op, k) = edits[i % edits.len()];
+                match op {
+                    1 => {}
+                    2 => { stream.push((i, t)); stream.push((i, t)); }
+                    3 => stream.push((i + k, t)),
+                    _ => stream.push((i, t)),
+                }
+            }
+            stream.sort_by_key(|&(pos, _)| pos);
+            let mut d = Dwell::new();
+            let mut newest = 0u64;
+            for &(_, t) in &stream {
+                newest = newest.max(t);
+                if d.step(&p, true, Instant::from_micros(t)).rose {
+                    prop_assert!(
+                        newest >= p.dwell.as_micros(),
+                        "fired after {newest} µs of in-zone samples"
+                    );
+                    break;
                 }
             }
         }

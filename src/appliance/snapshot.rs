@@ -25,9 +25,19 @@ pub struct Snapshot {
     pub vision_idle: bool,
     pub glasses_link: bool,
     pub markers_in_view: u32,
+    pub gaze_drops: GazeDropsReply,
     pub speed: dgui_rt::settings::SpeedMode,
     pub auto: dgui_rt::goto::AutoStatus,
     pub tcp: [f64; 3],
+}
+
+/// Glasses input dropped as untrustworthy (malformed includes bad TS packets).
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct GazeDropsReply {
+    pub malformed: u64,
+    pub foreign: u64,
+    pub stale: u64,
+    pub clock_outliers: u64,
 }
 
 impl Snapshot {
@@ -46,6 +56,12 @@ impl Snapshot {
             vision_idle: v.is_idle(),
             glasses_link: v.glasses_link.load(Ordering::Acquire),
             markers_in_view: v.markers_in_view.load(Ordering::Acquire),
+            gaze_drops: GazeDropsReply {
+                malformed: v.gaze_malformed.load(Ordering::Relaxed),
+                foreign: v.gaze_foreign.load(Ordering::Relaxed),
+                stale: v.gaze_stale.load(Ordering::Relaxed),
+                clock_outliers: v.gaze_clock_outliers.load(Ordering::Relaxed),
+            },
             speed: h.speed(),
             auto: h.auto().0,
             tcp: h.tcp(),
@@ -117,6 +133,7 @@ pub struct StatusReply<'a> {
     pub robot_link: bool,
     pub glasses_link: bool,
     pub markers_in_view: u32,
+    pub gaze_drops: GazeDropsReply,
     pub vision: &'a str,
     pub sched: &'a str,
     pub fifo: bool,
@@ -141,6 +158,7 @@ impl<'a> StatusReply<'a> {
             robot_link: s.robot_link,
             glasses_link: s.glasses_link,
             markers_in_view: s.markers_in_view,
+            gaze_drops: s.gaze_drops,
             vision: if s.vision_idle { "idle" } else { "running" },
             sched: s.sched(),
             fifo: s.fifo,
@@ -174,6 +192,9 @@ mod tests {
         assert!(line.contains("e-stop: force"), "{line}");
         assert!(line.contains("3 markers in view"), "{line}");
         assert!(line.contains("robot link down"), "{line}");
+        v.gaze_foreign.store(4, Ordering::Relaxed);
+        let reply = serde_json::to_value(StatusReply::new(&Snapshot::read(&h, &v))).unwrap();
+        assert_eq!(reply["gaze_drops"]["foreign"], 4);
         h.fifo.store(true, Ordering::Release);
         h.mlocked.store(true, Ordering::Release);
         h.set_mode(Mode::Armed);

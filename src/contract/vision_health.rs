@@ -17,6 +17,11 @@ pub struct VisionHealth {
     pub glasses_link: AtomicBool,
     /// Markers detected in the latest processed frame.
     pub markers_in_view: AtomicU32,
+    /// Glasses input dropped as untrustworthy on the current connection (see `GazeDrops`).
+    pub gaze_malformed: AtomicU64,
+    pub gaze_foreign: AtomicU64,
+    pub gaze_stale: AtomicU64,
+    pub gaze_clock_outliers: AtomicU64,
 }
 
 impl VisionHealth {
@@ -37,6 +42,14 @@ impl VisionHealth {
     }
     pub fn set_glasses_link(&self, up: bool) {
         self.glasses_link.store(up, Ordering::Release);
+    }
+    pub fn set_gaze_drops(&self, d: &crate::gaze::counters::GazeDrops) {
+        self.gaze_malformed
+            .store(d.malformed + d.ts_bad_packets, Ordering::Relaxed);
+        self.gaze_foreign.store(d.foreign, Ordering::Relaxed);
+        self.gaze_stale.store(d.stale, Ordering::Relaxed);
+        self.gaze_clock_outliers
+            .store(d.clock_outliers, Ordering::Relaxed);
     }
     pub fn set_markers_in_view(&self, n: u32) {
         self.markers_in_view.store(n, Ordering::Release);

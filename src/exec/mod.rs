@@ -3,6 +3,7 @@
 
 pub mod engine;
 pub mod fci_link;
+pub mod gaze_drops;
 pub mod feedback_hook;
 pub mod gripper_hook;
 pub mod log;

@@ -121,6 +121,7 @@ fn run(
     let mut side = super::vision_side::VisionSide::new(confirm, cues);
     let mut glasses: Option<TobiiGlasses> = None;
     let mut warned = false;
+    let mut drops = super::gaze_drops::DropReport::default();
     while !*ctx.shutdown.borrow() {
         vh.beat();
         if let Some(rx) = &requests {
@@ -158,6 +159,7 @@ fn run(
                     );
                     glasses = Some(g);
                     warned = false;
+                    drops.restart();
                 }
                 Err(e) => {
                     if !warned {
@@ -169,6 +171,20 @@ fn run(
             }
             continue;
         };
+        let now = monotonic_now();
+        if drops.due(now) {
+            if let Some(d) = drops.update(g.counters().drops(), &vh, now) {
+                tracing::info!(
+                    "glasses input dropped: {} malformed, {} foreign, {} stale, {} clock \
+                     outliers, {} bad TS packets",
+                    d.malformed,
+                    d.foreign,
+                    d.stale,
+                    d.clock_outliers,
+                    d.ts_bad_packets
+                );
+            }
+        }
         match g.next_event(Duration::from_millis(100)) {
             Next::Event(e) => {
                 let Some(Unhandled::Link { stream, status }) =

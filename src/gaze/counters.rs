@@ -10,6 +10,12 @@ pub struct GazeCounters {
     pub keepalives_data: u64,
     pub keepalives_video: u64,
     pub recv_errors: u64,
+    /// Datagrams from any endpoint but the glasses' own (gaze and video sockets).
+    pub foreign_datagrams: u64,
+    /// Gaze samples no newer than the last delivered one (re-sent, reordered): dropped.
+    pub gaze_stale: u64,
+    /// Datagrams whose timestamp the clock map refused (forged, or a jump being confirmed).
+    pub clock_outliers: u64,
     /// Access units not decoded because decoding waits for the next IDR frame (start of
     /// stream, or after a damaged/dropped unit).
     pub au_skipped_until_idr: u64,
@@ -28,6 +34,18 @@ pub struct GazeCounters {
 }
 
 impl GazeCounters {
+    /// Gaze and video input dropped as untrustworthy: (malformed, foreign, stale, clock
+    /// outliers, bad TS packets). What `ctl status` shows and the vision hook logs.
+    pub fn drops(&self) -> GazeDrops {
+        GazeDrops {
+            malformed: self.datagrams.rejected_total(),
+            foreign: self.foreign_datagrams,
+            stale: self.gaze_stale,
+            clock_outliers: self.clock_outliers,
+            ts_bad_packets: self.ts.bad_packets,
+        }
+    }
+
     /// One JSON object, for logs and `dgui bench`.
     pub fn to_json(&self) -> serde_json::Value {
         let d = &self.datagrams;
@@ -42,7 +60,8 @@ impl GazeCounters {
             "ts_continuity_errors": self.ts.continuity_errors, "ts_bad_pes": self.ts.bad_pes,
             "access_units": self.ts.access_units,
             "keepalives_data": self.keepalives_data, "keepalives_video": self.keepalives_video,
-            "recv_errors": self.recv_errors,
+            "recv_errors": self.recv_errors, "foreign_datagrams": self.foreign_datagrams,
+            "gaze_stale": self.gaze_stale, "clock_outliers": self.clock_outliers,
             "au_skipped_until_idr": self.au_skipped_until_idr, "au_damaged": self.au_damaged,
             "au_decoder_full": self.au_decoder_full, "au_fed": self.au_fed,
             "frames_decoded": self.frames_decoded, "frames_unsynced": self.frames_unsynced,
@@ -51,4 +70,14 @@ impl GazeCounters {
             "gaze_link_downs": self.gaze_link_downs, "video_link_downs": self.video_link_downs,
         })
     }
+}
+
+/// The drop counts worth surfacing to an operator.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct GazeDrops {
+    pub malformed: u64,
+    pub foreign: u64,
+    pub stale: u64,
+    pub clock_outliers: u64,
+    pub ts_bad_packets: u64,
 }

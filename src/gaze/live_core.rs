@@ -1,12 +1,17 @@
 //! The caller-side half of the live client, sans-IO: what the socket threads report
 //! goes in with `input(msg, now)`, time passes with `poll(now)`, events come out of
 //! `pop()`. Clock mapping, PTS sync and gaze/frame merging happen here.
+//!
+//! Datagrams the clock map calls outliers are dropped, and so are gaze samples no newer
+//! (by device time) than the last one delivered: a re-sent old sample would otherwise
+//! reach the dwell as new. The gaze link is reported up only once a datagram has passed
+//! the clock map, so a stream of garbage or forged timestamps never looks like glasses.
 
 use std::collections::VecDeque;
 
 use dgui_rt::time::{Duration, Instant};
 
-use super::clock::ClockMap;
+use super::clock::{ClockMap, Verdict};
 use super::datagram::Datagram;
 use super::decoder::DecodedFrame;
 use super::link::LinkStatus;
@@ -41,6 +46,11 @@ pub struct LiveCore {
     links: VecDeque<(Stream, LinkStatus)>,
     pub frames_unsynced: u64,
     pub frames_decoded: u64,
+    /// Gaze samples dropped as no newer than the last delivered one.
+    pub gaze_stale: u64,
+    last_gaze_ts: Option<u64>,
+    /// The socket thread saw gaze data; waiting for a datagram the clock map accepts.
+    gaze_up_pending: bool,
     pub status: SourceStatus,
     /// (min arrival − stream position, last position), device clock µs.
     rtsp_anchor: Option<(i64, i64)>,
@@ -58,6 +68,9 @@ impl LiveCore {
             links: VecDeque::new(),
             frames_unsynced: 0,
             frames_decoded: 0,
+            gaze_stale: 0,
+            last_gaze_ts: None,
+            gaze_up_pending: false,
             rtsp_anchor: None,
             status: SourceStatus::default(),
         }
@@ -73,8 +86,16 @@ impl LiveCore {
                     valid,
                     ..
                 } => {
-                    self.clock.observe(ts, rx);
-                    let t = self.clock.map(ts).unwrap_or(rx);
+                    if !self.plausible(ts, rx) {
+                        return;
+                    }
+                    if self.last_gaze_ts.is_some_and(|last| ts <= last) {
+                        self.gaze_stale += 1;
+                        return;
+                    }
+                    self.last_gaze_ts = Some(ts);
+                    // Never later than it arrived, even just after a re-anchor.
+                    let t = self.clock.map(ts).unwrap_or(rx).min(rx);
                     self.merger.push_gaze(
                         GazeSample {
                             t,
@@ -88,8 +109,9 @@ impl LiveCore {
                     );
                 }
                 Datagram::Sync { ts, pts } => {
-                    self.clock.observe(ts, rx);
-                    self.sync.add(ts, pts);
+                    if self.plausible(ts, rx) {
+                        self.sync.add(ts, pts);
+                    }
                 }
                 Datagram::Ignored(_) => {}
             },
@@ -123,6 +145,12 @@ impl LiveCore {
                 self.push_frame(anchor, frame, now)
             }
             Internal::Link { stream, status } => {
+                if stream == Stream::Gaze {
+                    self.gaze_up_pending = status == LinkStatus::Up;
+                    if self.gaze_up_pending {
+                        return;
+                    }
+                }
                 match stream {
                     Stream::Gaze => self.status.gaze = status,
                     Stream::Video => {
@@ -134,6 +162,22 @@ impl LiveCore {
                 self.links.push_back((stream, status));
             }
         }
+    }
+
+    /// Feeds the clock map; false when the datagram must be dropped.
+    fn plausible(&mut self, ts: u64, rx: Instant) -> bool {
+        match self.clock.observe(ts, rx) {
+            Verdict::Outlier => return false,
+            // A new device timeline: its timestamps start over.
+            Verdict::Reanchored => self.last_gaze_ts = None,
+            Verdict::Accepted => {}
+        }
+        if self.gaze_up_pending {
+            self.gaze_up_pending = false;
+            self.status.gaze = LinkStatus::Up;
+            self.links.push_back((Stream::Gaze, LinkStatus::Up));
+        }
+        true
     }
 
     fn push_frame(&mut self, device_ts: u64, f: DecodedFrame, now: Instant) {
@@ -173,6 +217,9 @@ impl LiveCore {
 
     pub fn clock_resets(&self) -> u64 {
         self.clock.resets
+    }
+    pub fn clock_outliers(&self) -> u64 {
+        self.clock.outliers
     }
     pub fn sync_restarts(&self) -> u64 {
         self.sync.restarts

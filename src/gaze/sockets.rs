@@ -1,8 +1,15 @@
 //! The live client's socket threads: one per UDP socket (gaze data; MPEG-TS video),
 //! each sending its keep-alive on schedule, supervising its own link, and passing what
 //! it receives on to the caller's thread.
+//!
+//! Both sockets are bound to the one local address that routes to the glasses and
+//! connected to the glasses' own endpoint (IP and port 49152), so the kernel drops every
+//! other sender's datagrams: a local process that learned the device clock once drove
+//! the arm with spoofed gaze (issue 18). The source is checked again anyway and anything
+//! foreign counted. A link is up only on data that parses (gaze/sync JSON, TS packets),
+//! never on any datagram at all.
 
-use std::net::{SocketAddr, UdpSocket};
+use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex};
@@ -24,6 +31,26 @@ pub(crate) struct LinkParams {
     pub timeout: Duration,
 }
 
+/// A UDP socket on the local address `bind` (or, if unspecified, the one the kernel
+/// routes to `device` from), connected to `device`.
+pub(crate) fn open_connected(bind: IpAddr, device: SocketAddr) -> std::io::Result<UdpSocket> {
+    let local = if bind.is_unspecified() {
+        let any: IpAddr = match device {
+            SocketAddr::V4(_) => Ipv4Addr::UNSPECIFIED.into(),
+            SocketAddr::V6(_) => Ipv6Addr::UNSPECIFIED.into(),
+        };
+        // Connecting a UDP socket sends nothing; it only makes the kernel pick a route.
+        let probe = UdpSocket::bind((any, 0))?;
+        probe.connect(device)?;
+        probe.local_addr()?.ip()
+    } else {
+        bind
+    };
+    let sock = UdpSocket::bind((local, 0))?;
+    sock.connect(device)?;
+    Ok(sock)
+}
+
 const RECV_SLICE: std::time::Duration = std::time::Duration::from_millis(50);
 
 pub(crate) fn data_loop(
@@ -43,7 +70,7 @@ pub(crate) fn data_loop(
         let now = monotonic_now();
         let p = link.poll(now);
         if p.send_keepalive {
-            let ok = sock.send_to(ka.as_bytes(), lp.device).is_ok();
+            let ok = sock.send(ka.as_bytes()).is_ok();
             let mut c = counters.lock().unwrap_or_else(|e| e.into_inner());
             c.keepalives_data += u64::from(ok);
             c.gaze_link_downs = link.downs;
@@ -60,16 +87,14 @@ pub(crate) fn data_loop(
         }
         match sock.recv_from(&mut buf) {
             Ok((n, from)) => {
-                if from.ip() != lp.device.ip() {
-                    continue; // not the glasses
+                if from != lp.device {
+                    counters
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .foreign_datagrams += 1;
+                    continue;
                 }
                 let rx = monotonic_now();
-                if let Some(status) = link.on_rx(rx) {
-                    let _ = tx.send(Internal::Link {
-                        stream: Stream::Gaze,
-                        status,
-                    });
-                }
                 let bytes = &buf[..n];
                 if let Some(r) = rec.as_mut() {
                     r.write_line(bytes);
@@ -80,12 +105,18 @@ pub(crate) fn data_loop(
                     .unwrap_or_else(|e| e.into_inner())
                     .datagrams
                     .record(&r);
-                if let Ok(d) = r {
-                    if !matches!(d, Datagram::Ignored(_))
-                        && tx.send(Internal::Datagram { d, rx }).is_err()
-                    {
-                        return;
-                    }
+                let Ok(d) = r else { continue };
+                if matches!(d, Datagram::Ignored(_)) {
+                    continue;
+                }
+                if let Some(status) = link.on_rx(rx) {
+                    let _ = tx.send(Internal::Link {
+                        stream: Stream::Gaze,
+                        status,
+                    });
+                }
+                if tx.send(Internal::Datagram { d, rx }).is_err() {
+                    return;
                 }
             }
             Err(e)
@@ -127,7 +158,7 @@ pub(crate) fn video_loop(
         let now = monotonic_now();
         let p = link.poll(now);
         if p.send_keepalive {
-            let ok = sock.send_to(ka.as_bytes(), lp.device).is_ok();
+            let ok = sock.send(ka.as_bytes()).is_ok();
             counters
                 .lock()
                 .unwrap_or_else(|e| e.into_inner())
@@ -145,19 +176,27 @@ pub(crate) fn video_loop(
         }
         match sock.recv_from(&mut buf) {
             Ok((n, from)) => {
-                if from.ip() != lp.device.ip() {
+                if from != lp.device {
+                    counters
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .foreign_datagrams += 1;
                     continue;
-                }
-                if let Some(status) = link.on_rx(monotonic_now()) {
-                    let _ = tx.send(Internal::Link {
-                        stream: Stream::Video,
-                        status,
-                    });
                 }
                 if let Some(r) = rec.as_mut() {
                     r.write(&buf[..n]);
                 }
+                let before = demux.counters;
                 demux.push(&buf[..n], &mut aus);
+                let good = |c: &super::mpegts::TsCounters| c.packets - c.bad_packets;
+                if good(&demux.counters) > good(&before) {
+                    if let Some(status) = link.on_rx(monotonic_now()) {
+                        let _ = tx.send(Internal::Link {
+                            stream: Stream::Video,
+                            status,
+                        });
+                    }
+                }
                 let mut c = counters.lock().unwrap_or_else(|e| e.into_inner());
                 for au in aus.drain(..) {
                     match gate.decide(&au) {

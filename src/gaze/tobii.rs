@@ -5,7 +5,7 @@
 //! (or OpenCV's RTSP capture); and the caller's thread, which runs [`LiveCore`] (clock
 //! map, sync, merging — all sans-IO) inside [`GazeSource::next_event`].
 
-use std::net::{IpAddr, SocketAddr, UdpSocket};
+use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
@@ -20,7 +20,7 @@ use super::clock::monotonic_now;
 use super::decoder::H264Decoder;
 use super::live_core::{Internal, LiveCore};
 use super::record::Recorder;
-use super::sockets::{data_loop, video_loop, LinkParams};
+use super::sockets::{data_loop, open_connected, video_loop, LinkParams};
 use super::{
     new_key, GazeCounters, GazeSource, Next, SourceStatus, TOBII_DEFAULT_ADDRESS, TOBII_PORT,
     TOBII_RTSP_PORT,
@@ -44,7 +44,8 @@ pub struct TobiiConfig {
     pub address: IpAddr,
     pub port: u16,
     pub rtsp_port: u16,
-    /// Local address to bind both sockets to.
+    /// Local address to bind both sockets to; unspecified (the default) means the one
+    /// that routes to the glasses, never every interface.
     pub bind: IpAddr,
     pub video: VideoTransport,
     /// Decoded frame size (the stream is scaled to it if it differs).
@@ -94,6 +95,7 @@ pub struct TobiiGlasses {
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<()>>,
     key: String,
+    data_addr: SocketAddr,
 }
 
 impl TobiiGlasses {
@@ -112,7 +114,8 @@ impl TobiiGlasses {
             None => None,
         };
         let mut threads = Vec::new();
-        let data_sock = UdpSocket::bind((cfg.bind, 0)).context("binding the gaze data socket")?;
+        let data_sock = open_connected(cfg.bind, device).context("opening the gaze data socket")?;
+        let data_addr = data_sock.local_addr()?;
         let link = LinkParams {
             device,
             interval: Duration::from_millis(cfg.keepalive_ms),
@@ -131,7 +134,7 @@ impl TobiiGlasses {
         match cfg.video {
             VideoTransport::None => {}
             VideoTransport::Mpegts => {
-                let sock = UdpSocket::bind((cfg.bind, 0)).context("binding the video socket")?;
+                let sock = open_connected(cfg.bind, device).context("opening the video socket")?;
                 let ftx = tx.clone();
                 let decoder =
                     H264Decoder::spawn(cfg.width, cfg.height, cfg.decoder_queue, move |f| {
@@ -171,12 +174,18 @@ impl TobiiGlasses {
             stop,
             threads,
             key,
+            data_addr,
         })
     }
 
     /// The keep-alive key (a UUID) this client uses.
     pub fn key(&self) -> &str {
         &self.key
+    }
+
+    /// The local address gaze data arrives at.
+    pub fn data_addr(&self) -> SocketAddr {
+        self.data_addr
     }
 }
 
@@ -213,6 +222,8 @@ impl GazeSource for TobiiGlasses {
         c.frames_decoded = self.core.frames_decoded;
         c.gaze_released_without_frame = self.core.released_unframed();
         c.clock_resets = self.core.clock_resets();
+        c.clock_outliers = self.core.clock_outliers();
+        c.gaze_stale = self.core.gaze_stale;
         c.sync_restarts = self.core.sync_restarts();
         c
     }
