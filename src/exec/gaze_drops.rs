@@ -57,7 +57,10 @@ mod tests {
         assert_eq!(r.update(d(0), &vh, s(1)), None);
         assert_eq!(r.update(d(3), &vh, s(2)), Some(d(3)));
         assert_eq!(r.update(d(5), &vh, s(30)), None);
-        assert_eq!(vh.gaze_foreign.load(std::sync::atomic::Ordering::Relaxed), 5);
+        assert_eq!(
+            vh.gaze_foreign.load(std::sync::atomic::Ordering::Relaxed),
+            5
+        );
         assert_eq!(r.update(d(5), &vh, s(62)), Some(d(5)));
         assert_eq!(r.update(d(5), &vh, s(200)), None);
     }

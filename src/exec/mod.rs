@@ -3,8 +3,8 @@
 
 pub mod engine;
 pub mod fci_link;
-pub mod gaze_drops;
 pub mod feedback_hook;
+pub mod gaze_drops;
 pub mod gripper_hook;
 pub mod log;
 pub mod macro_player;
