@@ -53,10 +53,14 @@ proptest! {
         let mut delay = || { k += 1; BASE_DELAY_US + (delays[k % delays.len()] * jitter as f64) as i64 };
         for (si, (j, burst, forged)) in segments.iter().enumerate() {
             if si > 0 {
-                device = match j { None => 7_000, Some(j) => device + j };
-                for b in 0..*burst {
-                    let o = Obs { device: device + forged + b as i64 * PERIOD_US, rx: local + delay(), truth: None };
+                // A restart: the device clock starts again (from after its boot time).
+                device = match j { None => 20_000_000, Some(j) => device + j };
+                // The forger follows the honest clock at a fixed offset; the honest one
+                // runs on meanwhile.
+                for _ in 0..*burst {
+                    let o = Obs { device: device + forged, rx: local + delay(), truth: None };
                     feed(&mut c, &o);
+                    device += PERIOD_US;
                     local += PERIOD_US;
                 }
             }
