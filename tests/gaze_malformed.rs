@@ -117,14 +117,20 @@ fn malformed_datagrams_are_counted_by_reason_and_never_fatal() {
         let d: Vec<u8> = (0..len).map(|_| rng.random()).collect();
         sock.send_to(&d, video_peer).unwrap();
     }
-    // And a valid sample afterwards still gets through.
-    let valid = br#"{"ts":3000100000,"s":0,"gidx":99,"l":12000,"gp":[0.25,0.75]}"#;
+    // And a valid stream afterwards still gets through. Its clock runs with ours, as the
+    // glasses' does: the clock map (re-)anchors on a consistent stream, not on one
+    // timestamp repeated.
+    let t0 = Instant::now();
+    let valid = || {
+        let ts = 3_000_100_000 + t0.elapsed().as_micros() as u64;
+        format!(r#"{{"ts":{ts},"s":0,"gidx":99,"l":12000,"gp":[0.25,0.75]}}"#)
+    };
     let end = Instant::now() + Duration::from_secs(10);
     let mut got = None;
     let mut last_send = Instant::now() - Duration::from_secs(1);
     while got.is_none() && Instant::now() < end {
-        if last_send.elapsed() > Duration::from_millis(300) {
-            sock.send_to(valid, data_peer).unwrap();
+        if last_send.elapsed() > Duration::from_millis(20) {
+            sock.send_to(valid().as_bytes(), data_peer).unwrap();
             last_send = Instant::now();
         }
         if let Next::Event(GazeEvent::Gaze(s)) = client.next_event(Duration::from_millis(50)) {

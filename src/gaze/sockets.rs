@@ -188,8 +188,9 @@ pub(crate) fn video_loop(
                 }
                 let before = demux.counters;
                 demux.push(&buf[..n], &mut aus);
-                let good = |c: &super::mpegts::TsCounters| c.packets - c.bad_packets;
-                if good(&demux.counters) > good(&before) {
+                // `bad_packets` also counts whole datagrams, so compare the two deltas.
+                let (c1, c0) = (&demux.counters, &before);
+                if c1.packets - c0.packets > c1.bad_packets - c0.bad_packets {
                     if let Some(status) = link.on_rx(monotonic_now()) {
                         let _ = tx.send(Internal::Link {
                             stream: Stream::Video,
