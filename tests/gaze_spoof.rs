@@ -94,7 +94,7 @@ fn garbage_from_the_glasses_endpoint_never_brings_the_link_up() {
     let (_, client_addr) = glasses.recv_from(&mut [0u8; 1500]).expect("a keep-alive");
 
     let mut links = Vec::new();
-    let mut pump =
+    let pump =
         |client: &mut TobiiGlasses, links: &mut Vec<_>, done: &dyn Fn(&TobiiGlasses) -> bool| {
             let end = Instant::now() + Duration::from_secs(20);
             while Instant::now() < end && !done(client) {
