@@ -11,11 +11,15 @@
 use nalgebra::{Isometry3, UnitQuaternion};
 
 use crate::cage::Cage;
+use crate::estop_policy::{
+    self, policy, AfterReset, CauseGone, ClearedBy, Recovery, RobotRecovery,
+};
+use crate::fci::errors::ReflexClass;
 use crate::goto::{self, AutoStatus};
 use crate::intent::{m_from_um, Action, Intent};
 use crate::kinematics::{self, Joints};
 use crate::mode::{EStopReason, Mode};
-use crate::ratelimit::{JointLimits, RateLimiter};
+use crate::ratelimit::{JointLimits, RateLimiter, SyncStop};
 use crate::safety::{ForceConfig, ForceMonitor, ROBOT_MODE_REFLEX};
 use crate::servo::{self, ServoConfig, ServoStatus};
 use crate::settings::{Settings, SettingsError, SpeedMode};
@@ -53,7 +57,8 @@ pub struct ExecConfig {
     /// budget holds.
     pub cart_accel: f64,
     /// Deceleration of a stop that is not an e-stop (stale input, pause, disarm), m/s²:
-    /// still along the path and inside the cage. E-stops stop in joint space, fastest.
+    /// still along the path and inside the cage. E-stops stop in joint space, fastest,
+    /// with all joints synchronised so the path is kept.
     pub cart_stop_decel: f64,
     /// The controller plans against the cage shrunk by this much (m): the joint rate
     /// limiter lags a changing request by up to ~1 mm of TCP travel (measured by the cage
@@ -61,6 +66,11 @@ pub struct ExecConfig {
     pub cage_margin: f64,
     /// The user's part (speed modes, boost, home); replaced at run time by a profile switch.
     pub settings: Settings,
+    /// The TCP crossing out of the configured cage by more than this (m) latches
+    /// `CageBreach`: the cage is a guarantee, and once it failed the arm must not go on.
+    pub cage_breach_tolerance: f64,
+    /// Speed cap (m/s) of the retreat out of a contact after a force or collision stop.
+    pub retreat_speed: f64,
 }
 
 impl ExecConfig {
@@ -78,6 +88,8 @@ impl ExecConfig {
             cart_stop_decel: 1.0,
             cage_margin: 0.005,
             settings: Settings::DEFAULT,
+            cage_breach_tolerance: 0.010,
+            retreat_speed: estop_policy::RETREAT_SPEED_MPS,
         }
     }
 }
@@ -97,6 +109,21 @@ pub struct RobotInput {
     pub robot_mode: u8,
     /// Any bit set in the robot's `errors` array.
     pub robot_error: bool,
+    /// What those errors (and `reflex_reason`) are, for the e-stop policy.
+    pub reflex: ReflexClass,
+}
+
+impl RobotInput {
+    /// The robot's error class, counting an error or reflex mode without a known bit as
+    /// `Other` (so it is never taken for no error).
+    pub fn error_class(&self) -> ReflexClass {
+        match self.reflex {
+            ReflexClass::None if self.robot_error || self.robot_mode == ROBOT_MODE_REFLEX => {
+                ReflexClass::Other
+            }
+            c => c,
+        }
+    }
 }
 
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
@@ -171,6 +198,21 @@ pub struct Executive {
     auto: AutoStatus,
     auto_seq: u32,
     last_message_id: Option<u64>,
+    /// The last tick's time: actions carry none, and the hold-off needs one.
+    now: Instant,
+    latched_at: Instant,
+    link_down: bool,
+    last_finite: bool,
+    reflex: ReflexClass,
+    force_n: f64,
+    /// The TCP was within the breach tolerance of the cage on the last tick: only a
+    /// crossing latches, so an arm that starts outside may be driven back in.
+    inside_tol: bool,
+    stop: Option<SyncStop>,
+    /// In retreat: the force may never rise above this (lowest force seen + margin).
+    retreat_ceiling: f64,
+    retreat_over: u8,
+    retreat_under: u8,
 }
 
 impl Executive {
@@ -199,6 +241,26 @@ impl Executive {
             auto_target: None,
             auto: AutoStatus::Idle,
             auto_seq: 0,
+            now: Instant::default(),
+            latched_at: Instant::default(),
+            link_down: false,
+            last_finite: true,
+            reflex: ReflexClass::None,
+            force_n: 0.0,
+            inside_tol: false,
+            stop: None,
+            retreat_ceiling: 0.0,
+            retreat_over: 0,
+            retreat_under: 0,
+        }
+    }
+
+    /// What the robot link may recover by AutomaticErrorRecovery now (`estop_policy`).
+    pub fn recovery(&self) -> Recovery {
+        match self.mode {
+            Mode::EStop(r) if policy(r).recovery == RobotRecovery::AfterReset => Recovery::Refused,
+            Mode::EStop(_) => Recovery::AutomaticOnly,
+            _ => Recovery::Any,
         }
     }
 
@@ -267,10 +329,113 @@ impl Executive {
         Ok(())
     }
 
+    /// Latch, or make the latch stricter: it shows the strictest cause seen, so a
+    /// collision found during a link-loss latch needs the collision's reset.
     fn estop(&mut self, why: EStopReason) {
-        if !matches!(self.mode, Mode::EStop(_)) {
-            self.set_mode(Mode::EStop(why));
+        if let Mode::EStop(cur) = self.mode {
+            if policy(why).rank <= policy(cur).rank {
+                return;
+            }
         }
+        self.latched_at = self.now;
+        self.set_mode(Mode::EStop(why));
+    }
+
+    /// A reset by `by` of the latch `r`, as the policy allows.
+    fn reset(&mut self, r: EStopReason, by: ClearedBy) -> bool {
+        let p = policy(r);
+        if p.cleared_by == ClearedBy::Caregiver && by != ClearedBy::Caregiver {
+            return false;
+        }
+        if self.now.saturating_since(self.latched_at) < Duration::from_millis(p.hold_off_ms) {
+            return false;
+        }
+        let gone = match p.cause_gone {
+            CauseGone::Immediately => true,
+            CauseGone::AtRest => self.limiter.at_rest(),
+            CauseGone::StatesArrive => !self.link_down,
+            CauseGone::RobotRecovered => !self.link_down && self.reflex == ReflexClass::None,
+        };
+        if !gone || !self.last_finite || self.last_q.is_none() {
+            return false;
+        }
+        if p.after_reset == AfterReset::RetreatWhileInContact && self.in_contact() {
+            self.enter_retreat(r);
+        } else {
+            self.set_mode(Mode::Disarmed);
+        }
+        true
+    }
+
+    fn release_n(&self) -> f64 {
+        self.cfg.force.threshold_n - estop_policy::RETREAT_RELEASE_MARGIN_N
+    }
+
+    fn in_contact(&self) -> bool {
+        !(self.force_n < self.release_n())
+    }
+
+    fn enter_retreat(&mut self, r: EStopReason) {
+        if let Some(q) = self.last_q {
+            self.hold = kinematics::forward(&q, &self.cfg.tcp).rotation;
+        }
+        self.need_neutral = true;
+        self.v_cmd = [0.0; 3];
+        self.retreat_ceiling = self.force_n + estop_policy::RETREAT_RISE_MARGIN_N;
+        self.retreat_over = 0;
+        self.retreat_under = 0;
+        self.set_mode(Mode::Retreat(r));
+    }
+
+    /// Retreat's force rules, every tick: rising above the lowest force seen (plus a
+    /// margin) latches Force again; staying under the release level ends the retreat.
+    fn retreat_force(&mut self, f: f64) {
+        let samples = self.cfg.force.samples.max(1);
+        if f <= self.retreat_ceiling {
+            self.retreat_over = 0;
+        } else {
+            self.retreat_over = self.retreat_over.saturating_add(1);
+            if self.retreat_over >= samples {
+                self.estop(EStopReason::Force);
+                return;
+            }
+        }
+        if f.is_finite() {
+            self.retreat_ceiling = self
+                .retreat_ceiling
+                .min(f + estop_policy::RETREAT_RISE_MARGIN_N);
+        }
+        if f < self.release_n() {
+            self.retreat_under = self.retreat_under.saturating_add(1);
+            if self.retreat_under >= samples {
+                self.need_neutral = true;
+                self.set_mode(Mode::Disarmed);
+            }
+        } else {
+            self.retreat_under = 0;
+        }
+    }
+
+    /// Retreat's motion: of the user's request only the part along the measured external
+    /// force (away from what the arm presses on), at most the retreat speed.
+    fn retreat_request(&mut self, now: Instant, f_ext: &[f64; 6]) -> [f64; 3] {
+        let Some(i) = self.supervised(now) else {
+            return [0.0; 3];
+        };
+        if self.need_neutral {
+            return [0.0; 3];
+        }
+        let n = ForceMonitor::magnitude(f_ext);
+        if !(n > 0.0 && n.is_finite()) {
+            return [0.0; 3];
+        }
+        let u = [f_ext[0] / n, f_ext[1] / n, f_ext[2] / n];
+        let along = i.v[0] * u[0] + i.v[1] * u[1] + i.v[2] * u[2];
+        if !(along > 0.0) {
+            return [0.0; 3];
+        }
+        let s = along.min(self.cfg.retreat_speed);
+        u.map(|x| x * s)
     }
 
     /// The conditions that caused an e-stop are gone right now.
@@ -294,18 +459,27 @@ impl Executive {
                 self.arm();
                 true
             }
-            // A deliberate arm after an e-stop re-arms once the cause is gone.
-            (Action::Arm, Mode::EStop(_)) if self.causes_clear() => {
-                self.arm();
+            // Never from an e-stop: reset first (to Disarmed or Retreat), then arm.
+            (Action::Arm, Mode::Armed | Mode::Paused) => true,
+            (Action::EStop, _) => {
+                self.estop(EStopReason::Operator);
                 true
             }
-            (Action::Arm, Mode::Armed | Mode::Paused) => true,
-            (Action::ResetEStop, Mode::EStop(_)) if self.causes_clear() => {
-                self.set_mode(Mode::Disarmed);
+            (Action::ResetEStop, Mode::EStop(r)) => self.reset(r, ClearedBy::User),
+            (Action::CaregiverReset, Mode::EStop(r)) => self.reset(r, ClearedBy::Caregiver),
+            // Disarming a retreat goes back to its latch: nothing moves, and the reset
+            // leads back here, so the way out stays open.
+            (Action::Disarm, Mode::Retreat(r)) => {
+                self.latched_at = self.now;
+                self.set_mode(Mode::EStop(r));
                 true
             }
             (Action::Disarm, Mode::Armed | Mode::Paused | Mode::Disarmed) => {
                 self.set_mode(Mode::Disarmed);
+                true
+            }
+            (Action::Pause | Action::TogglePause, Mode::Retreat(_)) => {
+                self.need_neutral = true;
                 true
             }
             (Action::Pause, Mode::Armed) | (Action::TogglePause, Mode::Armed) => {
@@ -382,8 +556,10 @@ impl Executive {
     /// after 20 lost commands); latch, and start from rest when the link returns.
     pub fn on_link_lost(&mut self) {
         self.estop(EStopReason::LinkLoss);
+        self.link_down = true;
         self.limiter.reset_to([0.0; 7]);
         self.target = [0.0; 7];
+        self.stop = None;
     }
 
     /// A new motion starts on the robot (after connect or recovery): continue from the
@@ -391,6 +567,7 @@ impl Executive {
     pub fn on_motion_start(&mut self, dq: &Joints) {
         self.limiter.reset_to(*dq);
         self.target = [0.0; 7];
+        self.stop = None;
     }
 
     /// Shutdown: stop moving (decelerating), keep the robot held.
@@ -465,6 +642,8 @@ impl Executive {
 
     /// One robot tick.
     pub fn tick(&mut self, robot: &RobotInput, now: Instant) -> TickOutput {
+        self.now = now;
+        self.link_down = false;
         self.last_q = Some(robot.q);
         // States we never saw, or a command of ours that came too late (FCI counts it as
         // lost): the robot extrapolated on its own, so the next command must be
@@ -472,20 +651,41 @@ impl Executive {
         let gap = self
             .last_message_id
             .is_some_and(|prev| robot.message_id != prev + 1);
+        let stalled = self.last_message_id.is_some_and(|prev| {
+            robot.message_id.saturating_sub(prev) > estop_policy::WATCHDOG_GAP_STATES
+        });
+        if stalled
+            && !self.limiter.at_rest()
+            && matches!(self.mode, Mode::Armed | Mode::Retreat(_))
+        {
+            self.estop(EStopReason::Watchdog);
+        }
         if (gap || robot.dq_d != self.limiter.velocity())
             && robot.dq_d.iter().chain(&robot.ddq_d).all(|x| x.is_finite())
         {
             self.limiter.follow(robot.dq_d, robot.ddq_d);
         }
         self.last_message_id = Some(robot.message_id);
-        self.robot_error = robot.robot_error || robot.robot_mode == ROBOT_MODE_REFLEX;
+        let class = robot.error_class();
+        let rising = class != ReflexClass::None && self.reflex == ReflexClass::None;
+        self.reflex = class;
+        self.robot_error = class != ReflexClass::None;
 
         // Fast path, every tick.
-        if self.force.step(&self.cfg.force, &robot.f_ext) {
+        self.force_n = ForceMonitor::magnitude(&robot.f_ext);
+        let tripped = self.force.step(&self.cfg.force, &robot.f_ext);
+        if let Mode::Retreat(_) = self.mode {
+            self.retreat_force(self.force_n);
+        } else if tripped {
             self.estop(EStopReason::Force);
         }
-        if self.robot_error && !matches!(self.mode, Mode::Disarmed) {
-            self.estop(EStopReason::RobotReflex);
+        // A new reflex latches in any mode; one still showing latches while the arm is
+        // meant to move, and makes a latch stricter. In Retreat (and Disarmed after a
+        // reset) the reflex that was reset still shows until the robot has recovered.
+        if self.robot_error
+            && (rising || matches!(self.mode, Mode::Armed | Mode::Paused | Mode::EStop(_)))
+        {
+            self.estop(estop_policy::reason_of(class));
         }
         let finite = robot
             .q
@@ -496,19 +696,26 @@ impl Executive {
         if !finite {
             self.estop(EStopReason::InternalFault);
         }
+        self.last_finite = finite;
 
         let pose = kinematics::forward(&robot.q, &self.cfg.tcp);
         let p = [pose.translation.x, pose.translation.y, pose.translation.z];
+        let outside = !self.cfg.cage.contains(&p, self.cfg.cage_breach_tolerance);
+        if outside && self.inside_tol {
+            self.estop(EStopReason::CageBreach);
+        }
+        self.inside_tol = !outside;
         let control_step = robot
             .message_id
             .is_multiple_of(self.cfg.control_divider.max(1));
         let estopped = matches!(self.mode, Mode::EStop(_)) || !finite;
         if control_step {
             let dt = ROBOT_DT * self.cfg.control_divider as f64;
-            let want = match (self.mode.may_move(), self.auto_target) {
-                (false, _) => [0.0; 3],
-                (true, Some(t)) if !estopped => self.auto_request(now, &p, t),
-                (true, _) => self.user_request(now),
+            let want = match (self.mode, self.auto_target) {
+                (Mode::Retreat(_), _) if !estopped => self.retreat_request(now, &robot.f_ext),
+                (m, _) if !m.may_move() => [0.0; 3],
+                (_, Some(t)) if !estopped => self.auto_request(now, &p, t),
+                _ => self.user_request(now),
             };
             if estopped {
                 self.v_cmd = [0.0; 3];
@@ -549,7 +756,12 @@ impl Executive {
             }
         }
         if estopped {
-            self.target = [0.0; 7];
+            let stop = self.stop.get_or_insert_with(|| {
+                SyncStop::start(&self.limiter.velocity(), &self.limiter.acceleration())
+            });
+            self.target = stop.step(&self.cfg.joints, ROBOT_DT);
+        } else {
+            self.stop = None;
         }
         let dq_c = self.limiter.step(&self.target, &self.cfg.joints, ROBOT_DT);
 
@@ -562,7 +774,7 @@ impl Executive {
             control_step,
             v_target: self.v_target,
             tcp: p,
-            force_n: ForceMonitor::magnitude(&robot.f_ext),
+            force_n: self.force_n,
             at_rest: self.limiter.at_rest(),
             speed: self.speed,
             auto: self.auto,

@@ -184,13 +184,15 @@ pub enum Action {
     None,
     GripperOpen,
     GripperClose,
-    /// Deliberate act: Disarmed → Armed, or clear a latched e-stop whose cause is gone.
+    /// Deliberate act: Disarmed → Armed. Never clears an e-stop (reset first).
     Arm,
     Disarm,
     Pause,
     Resume,
     /// Pause ⇄ resume on one button.
     TogglePause,
+    /// The user's reset (a deliberate dwell): clears the latches the policy lets the user
+    /// clear (`estop_policy`), into Disarmed or Retreat.
     ResetEStop,
     /// Speed modes: precision (slow), the profile's reference speeds, transit (fast).
     SpeedSlow,
@@ -208,6 +210,11 @@ pub enum Action {
     /// Start macro number N (sequenced off the RT thread, out of `MoveTo`s and gripper
     /// actions; the executive itself ignores it).
     Macro(u8),
+    /// Software e-stop (a layout button, `dgui ctl estop`): latches `Operator`.
+    EStop,
+    /// The caregiver's reset (`dgui ctl reset-estop`): may also clear the latches that
+    /// only the caregiver may clear.
+    CaregiverReset,
 }
 
 impl Action {
@@ -232,6 +239,8 @@ impl Action {
             Action::Stop => 14,
             Action::MoveTo(_) => 15,
             Action::Macro(_) => 16,
+            Action::EStop => 17,
+            Action::CaregiverReset => 18,
         }
     }
 
@@ -240,7 +249,7 @@ impl Action {
     pub const fn is_stop(self) -> bool {
         matches!(
             self,
-            Action::Pause | Action::Disarm | Action::Stop | Action::TogglePause
+            Action::Pause | Action::Disarm | Action::Stop | Action::TogglePause | Action::EStop
         )
     }
 }

@@ -12,6 +12,7 @@
 
 pub mod cage;
 pub mod dwell;
+pub mod estop_policy;
 pub mod executive;
 pub mod fci;
 pub mod goto;

@@ -9,7 +9,8 @@ pub enum EStopReason {
     Force = 1,
     /// No robot state for longer than the link timeout.
     LinkLoss = 2,
-    /// The robot itself reported a reflex / error.
+    /// The robot itself reported a reflex / error that is neither a collision nor a
+    /// communication violation (joint limits, discontinuities, power limit, …).
     RobotReflex = 3,
     /// Operator or caregiver pressed stop (control socket, external switch).
     Operator = 4,
@@ -17,16 +18,27 @@ pub enum EStopReason {
     CageBreach = 5,
     /// The executive found a non-finite value in its own pipeline.
     InternalFault = 6,
+    /// The robot's own collision reflex (`cartesian_reflex` / `joint_reflex`).
+    CollisionReflex = 7,
+    /// The robot's communication reflex (`communication_constraints_violation`): it
+    /// missed our commands.
+    CommReflex = 8,
+    /// The RT loop itself fell behind: a gap of robot states longer than the robot
+    /// tolerates while the arm was commanded to move.
+    Watchdog = 9,
 }
 
 impl EStopReason {
-    pub const ALL: [EStopReason; 6] = [
+    pub const ALL: [EStopReason; 9] = [
         EStopReason::Force,
         EStopReason::LinkLoss,
         EStopReason::RobotReflex,
         EStopReason::Operator,
         EStopReason::CageBreach,
         EStopReason::InternalFault,
+        EStopReason::CollisionReflex,
+        EStopReason::CommReflex,
+        EStopReason::Watchdog,
     ];
     pub fn name(self) -> &'static str {
         match self {
@@ -36,6 +48,9 @@ impl EStopReason {
             EStopReason::Operator => "operator",
             EStopReason::CageBreach => "cage-breach",
             EStopReason::InternalFault => "internal-fault",
+            EStopReason::CollisionReflex => "collision-reflex",
+            EStopReason::CommReflex => "comm-reflex",
+            EStopReason::Watchdog => "watchdog",
         }
     }
     pub fn from_code(c: u8) -> Option<Self> {
@@ -49,17 +64,21 @@ pub enum Mode {
     Armed,
     Paused,
     EStop(EStopReason),
+    /// After the reset of a contact e-stop (force, collision) while the contact is still
+    /// there: only slow motion that reduces the contact force, until it is released.
+    Retreat(EStopReason),
 }
 
 impl Mode {
     /// Stable one-byte code for atomics and logs: 0 Disarmed, 1 Armed, 2 Paused,
-    /// 0x80 | reason for E-stop.
+    /// 0x80 | reason for E-stop, 0x40 | reason for Retreat.
     pub fn code(self) -> u8 {
         match self {
             Mode::Disarmed => 0,
             Mode::Armed => 1,
             Mode::Paused => 2,
             Mode::EStop(r) => 0x80 | r as u8,
+            Mode::Retreat(r) => 0x40 | r as u8,
         }
     }
     pub fn from_code(c: u8) -> Option<Self> {
@@ -68,6 +87,7 @@ impl Mode {
             1 => Some(Mode::Armed),
             2 => Some(Mode::Paused),
             c if c & 0x80 != 0 => EStopReason::from_code(c & 0x7f).map(Mode::EStop),
+            c if c & 0x40 != 0 => EStopReason::from_code(c & 0x3f).map(Mode::Retreat),
             _ => None,
         }
     }
@@ -77,6 +97,7 @@ impl Mode {
             Mode::Armed => "armed",
             Mode::Paused => "paused",
             Mode::EStop(_) => "e-stop",
+            Mode::Retreat(_) => "retreat",
         }
     }
     /// Only Armed may produce motion.
@@ -94,6 +115,7 @@ mod tests {
         for m in [Mode::Disarmed, Mode::Armed, Mode::Paused]
             .into_iter()
             .chain(EStopReason::ALL.iter().map(|r| Mode::EStop(*r)))
+            .chain(EStopReason::ALL.iter().map(|r| Mode::Retreat(*r)))
         {
             assert_eq!(Mode::from_code(m.code()), Some(m));
         }

@@ -90,6 +90,60 @@ impl RateLimiter {
     }
 }
 
+/// An e-stop that keeps the path: every joint's velocity stays the same fraction `s` of
+/// what it was when the stop began, so all joints reach zero together and the arm stops
+/// along the line it was moving on (a per-joint stop bends it, and can bend it out of the
+/// cage). `s` follows a jerk- and acceleration-limited stop whose limits are those of the
+/// joint with the least of them to spare; its targets then pass through the
+/// [`RateLimiter`] as usual, which guarantees the limits whatever the start.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct SyncStop {
+    v0: Joints,
+    s: f64,
+    ds: f64,
+}
+
+impl SyncStop {
+    pub fn start(v: &Joints, a: &Joints) -> Self {
+        if !v.iter().chain(a.iter()).all(|x| x.is_finite()) {
+            return SyncStop {
+                v0: [0.0; 7],
+                s: 0.0,
+                ds: 0.0,
+            };
+        }
+        let vv: f64 = v.iter().map(|x| x * x).sum();
+        let av: f64 = v.iter().zip(a).map(|(x, y)| x * y).sum();
+        // Only the part of the acceleration along the motion carries over; an arm still
+        // speeding up starts its stop from zero rate (the limiter absorbs the rest).
+        let ds = if vv > 0.0 { (av / vv).min(0.0) } else { 0.0 };
+        SyncStop {
+            v0: *v,
+            s: 1.0,
+            ds: if ds.is_finite() { ds } else { 0.0 },
+        }
+    }
+
+    /// The joint-velocity target for the next period.
+    pub fn step(&mut self, lim: &JointLimits, dt: f64) -> Joints {
+        let (mut amax, mut jmax) = (f64::INFINITY, f64::INFINITY);
+        for i in 0..7 {
+            let v = self.v0[i].abs();
+            if v > 0.0 {
+                amax = amax.min(lim.ddq_max[i] / v);
+                jmax = jmax.min(lim.dddq_max[i] / v);
+            }
+        }
+        if !(amax.is_finite() && jmax.is_finite()) {
+            return [0.0; 7];
+        }
+        let (s, ds) = step_joint(self.s, self.ds, 0.0, 1.0, amax, jmax, dt);
+        self.s = s;
+        self.ds = ds;
+        self.v0.map(|v| v * s)
+    }
+}
+
 fn step_joint(v: f64, a: f64, target: f64, vmax: f64, amax: f64, jmax: f64, dt: f64) -> (f64, f64) {
     let target = if target.is_finite() {
         target.clamp(-vmax, vmax)

@@ -78,6 +78,8 @@ fn action_from(c: u8, p: [i32; 3]) -> Option<Action> {
         14 => Action::Stop,
         15 => Action::MoveTo(p),
         16 => Action::Macro(u8::try_from(p[0]).ok()?),
+        17 => Action::EStop,
+        18 => Action::CaregiverReset,
         _ => return None,
     })
 }
@@ -176,7 +178,8 @@ impl Record {
                 w.f64s(&robot.ddq_d);
                 w.f64s(&robot.f_ext);
                 w.u8(robot.robot_mode);
-                w.u8(robot.robot_error as u8);
+                // One byte, old logs stay readable: 0 no error, 1 error of no known class.
+                w.u8(robot.error_class() as u8);
                 w.f64s(dq_c);
                 w.u8(*mode);
                 w.u8(*gripper);
@@ -222,7 +225,8 @@ impl Record {
                 let ddq_d = r.f64s::<7>();
                 let f_ext = r.f64s::<6>();
                 let robot_mode = r.u8();
-                let robot_error = r.u8() != 0;
+                let reflex = crate::fci::errors::ReflexClass::from_code(r.u8());
+                let robot_error = reflex != crate::fci::errors::ReflexClass::None;
                 let dq_c = r.f64s::<7>();
                 let mode = r.u8();
                 let gripper = r.u8();
@@ -236,6 +240,7 @@ impl Record {
                         f_ext,
                         robot_mode,
                         robot_error,
+                        reflex,
                     },
                     dq_c,
                     mode,
@@ -370,6 +375,7 @@ mod tests {
                     f_ext: [1.0; 6],
                     robot_mode: 2,
                     robot_error: true,
+                    reflex: crate::fci::errors::ReflexClass::Other,
                 },
                 dq_c: [f64::MIN_POSITIVE; 7],
                 mode: 0x81,

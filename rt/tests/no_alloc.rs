@@ -84,6 +84,7 @@ fn executive_tick_never_allocates_over_10000_steps() {
                 f_ext: [0.0; 6],
                 robot_mode: 2,
                 robot_error: false,
+                reflex: Default::default(),
             };
             let out = e.tick(&r, Instant::from_millis(k));
             for i in 0..7 {

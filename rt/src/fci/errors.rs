@@ -94,6 +94,43 @@ impl core::fmt::Display for FrankaError {
     }
 }
 
+/// What the robot's errors mean for the e-stop policy (`estop_policy`): a collision must
+/// not be recovered without a reset, a communication reflex may be.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum ReflexClass {
+    #[default]
+    None = 0,
+    Other = 1,
+    Collision = 2,
+    Communication = 3,
+}
+
+impl ReflexClass {
+    /// From `errors | reflex_reason` as a mask. A collision wins over the rest: it is the
+    /// one whose recovery needs a person's reset.
+    pub fn classify(mask: u64) -> Self {
+        let collision = FrankaError::CartesianReflex.bit() | FrankaError::JointReflex.bit();
+        if mask & collision != 0 {
+            ReflexClass::Collision
+        } else if mask & !FrankaError::CommunicationConstraintsViolation.bit() != 0 {
+            ReflexClass::Other
+        } else if mask != 0 {
+            ReflexClass::Communication
+        } else {
+            ReflexClass::None
+        }
+    }
+    pub fn from_code(c: u8) -> Self {
+        match c {
+            0 => ReflexClass::None,
+            2 => ReflexClass::Collision,
+            3 => ReflexClass::Communication,
+            _ => ReflexClass::Other,
+        }
+    }
+}
+
 /// Packs flags into a mask (bit i = flag i).
 pub fn error_mask(flags: &[bool; ERROR_COUNT]) -> u64 {
     flags

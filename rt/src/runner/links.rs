@@ -1,6 +1,7 @@
 //! The robot side of the RT loop: the [`RobotLink`] trait, its small `Copy` error, and
 //! the two links that need no robot.
 
+use crate::estop_policy::Recovery;
 use crate::executive::RobotInput;
 use crate::kinematics::Joints;
 use crate::time::Duration;
@@ -28,8 +29,11 @@ pub trait RobotLink {
     /// Finish the motion cleanly (the arm is at rest). Called once on shutdown.
     fn finish(&mut self) -> Result<(), LinkError>;
     /// Try to get back to a running motion after a failure: reconnect and/or recover,
-    /// then start a new motion. Returns the joint velocity the robot has now.
-    fn restore(&mut self) -> Result<Joints, LinkError>;
+    /// then start a new motion. Returns the joint velocity the robot has now. A robot
+    /// reflex is cleared by automatic error recovery only if `recovery` allows its class
+    /// (the e-stop policy); otherwise this fails and the loop keeps ticking the
+    /// executive on the robot's states until a reset changes the answer.
+    fn restore(&mut self, recovery: Recovery) -> Result<Joints, LinkError>;
 }
 
 /// A self-clocked ideal robot: [`IdealRobot`] paced at 1 kHz by an absolute-deadline
@@ -62,8 +66,8 @@ impl RobotLink for LoopbackLink {
     fn finish(&mut self) -> Result<(), LinkError> {
         Ok(())
     }
-    fn restore(&mut self) -> Result<Joints, LinkError> {
-        self.robot.restore()
+    fn restore(&mut self, recovery: Recovery) -> Result<Joints, LinkError> {
+        self.robot.restore(recovery)
     }
 }
 
@@ -101,6 +105,7 @@ impl RobotLink for IdealRobot {
             f_ext: self.f_ext,
             robot_mode: 2,
             robot_error: false,
+            reflex: Default::default(),
         })
     }
     fn send(&mut self, _id: u64, dq_c: &Joints) -> Result<(), LinkError> {
@@ -114,7 +119,7 @@ impl RobotLink for IdealRobot {
     fn finish(&mut self) -> Result<(), LinkError> {
         Ok(())
     }
-    fn restore(&mut self) -> Result<Joints, LinkError> {
+    fn restore(&mut self, _recovery: Recovery) -> Result<Joints, LinkError> {
         Ok(self.dq)
     }
 }

@@ -177,7 +177,7 @@ pub fn run(
                 break;
             }
             let _ = e;
-            if let Ok(dq) = link.restore() {
+            if let Ok(dq) = link.restore(exec.recovery()) {
                 record(io, &mut stats, Record::MotionStart { dq });
                 exec.on_motion_start(&dq);
             }

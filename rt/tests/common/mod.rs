@@ -44,6 +44,7 @@ impl Plant {
             f_ext: self.f_ext,
             robot_mode: 2,
             robot_error: false,
+            reflex: Default::default(),
         }
     }
     pub fn tick(&mut self) -> TickOutput {
