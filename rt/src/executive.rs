@@ -654,9 +654,7 @@ impl Executive {
         let stalled = self.last_message_id.is_some_and(|prev| {
             robot.message_id.saturating_sub(prev) > estop_policy::WATCHDOG_GAP_STATES
         });
-        if stalled
-            && !self.limiter.at_rest()
-            && matches!(self.mode, Mode::Armed | Mode::Retreat(_))
+        if stalled && !self.limiter.at_rest() && matches!(self.mode, Mode::Armed | Mode::Retreat(_))
         {
             self.estop(EStopReason::Watchdog);
         }

@@ -198,15 +198,25 @@ fn estop_reset_requires_cause_gone_then_explicit_arm() {
         p.tick();
     }
     assert_eq!(p.exec.mode(), Mode::EStop(EStopReason::Force));
+    p.f_ext[2] = 0.0;
+    p.tick();
     p.exec.on_action(Action::ResetEStop);
     p.tick();
     assert_eq!(
         p.exec.mode(),
         Mode::EStop(EStopReason::Force),
-        "force still there"
+        "inside the hold-off"
     );
-    p.f_ext[2] = 0.0;
+    for _ in 0..1000 {
+        p.tick();
+    }
+    p.exec.on_action(Action::Arm);
     p.tick();
+    assert_eq!(
+        p.exec.mode(),
+        Mode::EStop(EStopReason::Force),
+        "arm never clears an e-stop"
+    );
     p.exec.on_action(Action::ResetEStop);
     p.tick();
     assert_eq!(

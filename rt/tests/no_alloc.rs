@@ -12,6 +12,7 @@ use common::start_in_cage;
 use dgui_rt::executive::{ExecConfig, Executive, RobotInput};
 use dgui_rt::health::Health;
 use dgui_rt::intent::{Action, Intent};
+use dgui_rt::mode::Mode;
 use dgui_rt::runner::{loop_once, queues, HostQueues, IdealRobot, LoopStats, RobotLink, Ticker};
 use dgui_rt::settings::{Boost, Settings};
 use dgui_rt::time::{Duration, Instant};
@@ -59,8 +60,13 @@ fn executive_tick_never_allocates_over_10000_steps() {
     let mut q = start_in_cage();
     let (_, n) = counted(|| {
         for k in 0..10_000u64 {
-            if k == 3 {
-                e.on_action(Action::Arm);
+            // The e-stop paths too: a software e-stop (synchronised stop), reset, arm, a
+            // table press (force latch), the reset into a retreat, its release.
+            match k {
+                3 | 5300 => e.on_action(Action::Arm),
+                4000 => e.on_action(Action::EStop),
+                5200 | 7200 => e.on_action(Action::ResetEStop),
+                _ => {}
             }
             if k % 20 == 0 {
                 let v = [
@@ -81,12 +87,25 @@ fn executive_tick_never_allocates_over_10000_steps() {
                 q,
                 dq_d: e.commanded(),
                 ddq_d: e.commanded_acceleration(),
-                f_ext: [0.0; 6],
+                f_ext: [
+                    0.0,
+                    0.0,
+                    if (6000..8000).contains(&k) { 40.0 } else { 0.0 },
+                    0.0,
+                    0.0,
+                    0.0,
+                ],
                 robot_mode: 2,
                 robot_error: false,
                 reflex: Default::default(),
             };
             let out = e.tick(&r, Instant::from_millis(k));
+            match k {
+                4100 => assert!(matches!(e.mode(), Mode::EStop(_)), "{:?}", e.mode()),
+                7300 => assert!(matches!(e.mode(), Mode::Retreat(_)), "{:?}", e.mode()),
+                9000 => assert_eq!(e.mode(), Mode::Disarmed),
+                _ => {}
+            }
             for i in 0..7 {
                 q[i] += out.dq_c[i] * 0.001;
             }

@@ -7,6 +7,32 @@ use dgui_rt::intent::{Action, Intent};
 use dgui_rt::kinematics::{self, Joints};
 use dgui_rt::time::Instant;
 
+/// A contact modelled as a spring: a plane through `point` with unit `normal` pointing out
+/// of the obstacle. Penetration `d` pushes the TCP back along the normal with `k·d`.
+#[derive(Copy, Clone, Debug)]
+pub struct Spring {
+    pub point: [f64; 3],
+    pub normal: [f64; 3],
+    pub k: f64,
+}
+
+impl Spring {
+    pub fn force(&self, p: &[f64; 3]) -> [f64; 6] {
+        let d: f64 = (0..3)
+            .map(|i| (self.point[i] - p[i]) * self.normal[i])
+            .sum();
+        let f = self.k * d.max(0.0);
+        [
+            f * self.normal[0],
+            f * self.normal[1],
+            f * self.normal[2],
+            0.0,
+            0.0,
+            0.0,
+        ]
+    }
+}
+
 pub struct Plant {
     pub exec: Executive,
     pub q: Joints,
@@ -15,6 +41,8 @@ pub struct Plant {
     pub message_id: u64,
     pub f_ext: [f64; 6],
     pub seq: u32,
+    /// When set, `f_ext` comes from this contact and the TCP position.
+    pub contact: Option<Spring>,
 }
 
 impl Plant {
@@ -27,6 +55,7 @@ impl Plant {
             message_id: 1000,
             f_ext: [0.0; 6],
             seq: 0,
+            contact: None,
         }
     }
     pub fn ready() -> Self {
@@ -41,7 +70,7 @@ impl Plant {
             q: self.q,
             dq_d: self.dq,
             ddq_d: self.ddq,
-            f_ext: self.f_ext,
+            f_ext: self.contact.map_or(self.f_ext, |c| c.force(&self.tcp())),
             robot_mode: 2,
             robot_error: false,
             reflex: Default::default(),
@@ -85,6 +114,20 @@ impl Plant {
     pub fn tcp(&self) -> [f64; 3] {
         let t = kinematics::forward(&self.q, &self.exec.config().tcp).translation;
         [t.x, t.y, t.z]
+    }
+    /// The contact force now (N).
+    pub fn force_n(&self) -> f64 {
+        let f = self.input().f_ext;
+        (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
+    }
+    /// `n` robot milliseconds with the user looking along `v` (an intent every 20 ms).
+    pub fn drive(&mut self, v: [f64; 3], n: u32) {
+        for k in 0..n {
+            if k % 20 == 0 {
+                self.intent(v, Action::None);
+            }
+            self.tick();
+        }
     }
     /// Arm: a deliberate action, then a neutral sample so motion may begin.
     pub fn arm(&mut self) {
