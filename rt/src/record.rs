@@ -465,6 +465,9 @@ fn config_values(c: &ExecConfig) -> [f64; 64] {
     v[k..k + 7].copy_from_slice(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
     k += 7;
     v[k..k + SETTINGS_VALUES].copy_from_slice(&settings_values(&c.settings));
+    k += SETTINGS_VALUES;
+    v[k] = c.cage_breach_tolerance;
+    v[k + 1] = c.retreat_speed;
     v
 }
 
@@ -556,6 +559,9 @@ pub fn decode_config(b: &[u8]) -> Result<ExecConfig, RecordError> {
     c.tcp = nalgebra::Isometry3::from_parts(t, nalgebra::UnitQuaternion::new_unchecked(q));
     k += 7;
     c.settings = settings_from(&v[k..k + SETTINGS_VALUES]);
+    k += SETTINGS_VALUES;
+    c.cage_breach_tolerance = v[k];
+    c.retreat_speed = v[k + 1];
     Ok(c)
 }
 

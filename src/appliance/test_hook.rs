@@ -60,7 +60,8 @@ pub struct TestHookEngine {
 /// The mode rules of design §4.7, as far as the control socket can exercise them.
 pub fn next_mode(m: Mode, a: Action) -> Mode {
     match (m, a) {
-        (Mode::EStop(_), Action::ResetEStop) => Mode::Disarmed,
+        (_, Action::EStop) => Mode::EStop(dgui_rt::mode::EStopReason::Operator),
+        (Mode::EStop(_), Action::ResetEStop | Action::CaregiverReset) => Mode::Disarmed,
         (Mode::EStop(r), _) => Mode::EStop(r),
         (Mode::Disarmed, Action::Arm) => Mode::Armed,
         (_, Action::Disarm) => Mode::Disarmed,

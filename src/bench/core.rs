@@ -60,6 +60,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
             f_ext: [0.0, 0.0, 3.0, 0.0, 0.0, 0.0],
             robot_mode: 2,
             robot_error: false,
+            reflex: Default::default(),
         };
         let t0 = StdInstant::now();
         let out = std::hint::black_box(e.tick(&r, Instant::from_millis(k)));

@@ -90,8 +90,8 @@ impl RobotLink for TimedLoopback {
     fn finish(&mut self) -> Result<(), LinkError> {
         Ok(())
     }
-    fn restore(&mut self) -> Result<Joints, LinkError> {
-        self.robot.restore()
+    fn restore(&mut self, r: dgui_rt::estop_policy::Recovery) -> Result<Joints, LinkError> {
+        self.robot.restore(r)
     }
 }
 
@@ -123,8 +123,8 @@ impl RobotLink for TimedFci {
     fn finish(&mut self) -> Result<(), LinkError> {
         self.link.finish()
     }
-    fn restore(&mut self) -> Result<Joints, LinkError> {
-        self.link.restore()
+    fn restore(&mut self, r: dgui_rt::estop_policy::Recovery) -> Result<Joints, LinkError> {
+        self.link.restore(r)
     }
 }
 

@@ -84,6 +84,7 @@ pub fn read_config(root: &mut Section<'_, '_>, rd: &mut Reader<'_, '_>) -> Confi
     s.field(rd, "min", &mut c.cage.min);
     s.field(rd, "max", &mut c.cage.max);
     s.field(rd, "decel", &mut c.cage.decel);
+    s.field(rd, "breach_tolerance_mm", &mut c.cage.breach_tolerance_mm);
     s.finish(rd);
 
     let mut s = root.section(rd, "rt");

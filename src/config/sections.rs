@@ -217,6 +217,8 @@ pub struct CageConfig {
     pub max: [f64; 3],
     /// Deceleration used to brake before a wall, m/s².
     pub decel: f64,
+    /// Crossing out of the box by more than this latches the cage-breach e-stop, mm.
+    pub breach_tolerance_mm: f64,
 }
 
 impl Default for CageConfig {
@@ -227,6 +229,7 @@ impl Default for CageConfig {
             min: [0.30, -0.15, 0.03],
             max: [0.70, 0.15, 0.23],
             decel: 0.5,
+            breach_tolerance_mm: 10.0,
         }
     }
 }

@@ -399,6 +399,16 @@ fn cage(c: &Config, k: &mut Checker<'_, '_>) {
         PANDA_EE_ACCEL_MAX,
         " m/s² (Panda Cartesian limit)",
     );
+    // Above the controller's own overshoot (about 1 mm) so it never trips in normal use,
+    // and small enough that a breach is caught next to the wall.
+    k.range_f(
+        "cage.breach_tolerance_mm",
+        g.breach_tolerance_mm,
+        2.0,
+        true,
+        50.0,
+        " mm",
+    );
 }
 
 fn rt(c: &Config, k: &mut Checker<'_, '_>) {

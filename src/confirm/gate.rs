@@ -19,7 +19,7 @@ use dgui_rt::time::{Duration, Instant};
 
 /// Every action variant, in declaration order (the bit index of [`ActionSet`]); the ones
 /// with a payload stand for all their values.
-pub const ALL_ACTIONS: [Action; 17] = [
+pub const ALL_ACTIONS: [Action; 19] = [
     Action::None,
     Action::GripperOpen,
     Action::GripperClose,
@@ -37,6 +37,8 @@ pub const ALL_ACTIONS: [Action; 17] = [
     Action::MoveTo([0; 3]),
     Action::Stop,
     Action::Macro(0),
+    Action::EStop,
+    Action::CaregiverReset,
 ];
 
 /// A set of actions as a bitmask over the `Action` variants.

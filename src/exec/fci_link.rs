@@ -7,7 +7,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use dgui_rt::estop_policy::Recovery;
 use dgui_rt::executive::RobotInput;
+use dgui_rt::fci::errors::ReflexClass;
 use dgui_rt::fci::{MoveControllerMode, MoveMotionGeneratorMode, RobotCommand, RobotMode};
 use dgui_rt::health::Health;
 use dgui_rt::kinematics::Joints;
@@ -54,6 +56,7 @@ fn to_input(s: &dgui_rt::fci::RobotState) -> RobotInput {
         f_ext: s.o_f_ext_hat_k,
         robot_mode: s.robot_mode,
         robot_error: s.errors.iter().any(|e| *e),
+        reflex: ReflexClass::classify(s.error_mask() | s.reflex_mask()),
     }
 }
 
@@ -79,12 +82,19 @@ impl FciLink {
             backoff: Duration::from_millis(50),
             collision,
         };
-        l.prepare()?;
+        // At boot nothing is latched yet and the arm stays Disarmed until the user arms.
+        l.prepare(Recovery::Any)?;
         Ok(l)
     }
 
-    fn prepare(&mut self) -> Result<(), LinkError> {
-        if self.client.state().robot_mode == RobotMode::Reflex as u8 {
+    fn prepare(&mut self, recovery: Recovery) -> Result<(), LinkError> {
+        let s = self.client.state();
+        if s.robot_mode == RobotMode::Reflex as u8 {
+            // A collision waits for the person's reset (e-stop policy); until then the
+            // motion stays stopped and the loop keeps reading states for that reset.
+            if !recovery.allows(ReflexClass::classify(s.error_mask() | s.reflex_mask())) {
+                return Err(LinkError::NotMoving);
+            }
             self.client.automatic_error_recovery()?;
         }
         self.client.set_collision_behavior(&self.collision)?;
@@ -115,7 +125,7 @@ impl RobotLink for FciLink {
         self.client.finish_motion().map(|_| ()).map_err(map)
     }
 
-    fn restore(&mut self) -> Result<Joints, RtLinkError> {
+    fn restore(&mut self, recovery: Recovery) -> Result<Joints, RtLinkError> {
         std::thread::sleep(self.backoff);
         let r = (|| {
             let alive = self.client.recv_state().is_ok();
@@ -126,7 +136,7 @@ impl RobotLink for FciLink {
             if !alive {
                 self.client.reconnect()?;
             }
-            self.prepare()
+            self.prepare(recovery)
         })();
         match r {
             Ok(()) => {

@@ -40,7 +40,7 @@ impl DwellKind {
     }
 }
 
-pub const ACTION_NAMES: [(Action, &str); 15] = [
+pub const ACTION_NAMES: [(Action, &str); 16] = [
     (Action::None, "none"),
     (Action::GripperOpen, "gripper_open"),
     (Action::GripperClose, "gripper_close"),
@@ -56,6 +56,7 @@ pub const ACTION_NAMES: [(Action, &str); 15] = [
     (Action::SpeedToggle, "speed_toggle"),
     (Action::Home, "home"),
     (Action::Stop, "stop"),
+    (Action::EStop, "estop"),
 ];
 
 pub fn action_from_name(s: &str) -> Option<Action> {

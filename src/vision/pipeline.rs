@@ -296,11 +296,12 @@ fn rank(a: Action) -> u8 {
         Action::SpeedSlow | Action::SpeedNormal | Action::SpeedFast | Action::SpeedToggle => 2,
         Action::GripperOpen | Action::GripperClose => 3,
         Action::Home | Action::MoveTo(_) | Action::Macro(_) => 4,
-        Action::Arm | Action::ResetEStop => 5,
+        Action::Arm | Action::ResetEStop | Action::CaregiverReset => 5,
         Action::TogglePause => 6,
         Action::Stop => 7,
         Action::Disarm => 8,
         Action::Pause => 9,
+        Action::EStop => 10,
     }
 }
 

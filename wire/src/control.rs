@@ -7,12 +7,14 @@ use serde::Serialize;
 /// Longest request line accepted; anything longer is refused and the connection closed.
 pub const MAX_LINE: usize = 256;
 
-pub const COMMANDS: [(&str, Action); 11] = [
+pub const COMMANDS: [(&str, Action); 12] = [
     ("arm", Action::Arm),
     ("disarm", Action::Disarm),
     ("pause", Action::Pause),
     ("resume", Action::Resume),
-    ("reset-estop", Action::ResetEStop),
+    ("estop", Action::EStop),
+    // The caregiver's reset: it may also clear the latches only a caregiver may clear.
+    ("reset-estop", Action::CaregiverReset),
     ("home", Action::Home),
     ("stop", Action::Stop),
     ("speed-slow", Action::SpeedSlow),
@@ -21,7 +23,8 @@ pub const COMMANDS: [(&str, Action); 11] = [
     ("speed-toggle", Action::SpeedToggle),
 ];
 
-pub const HELP: &str = "status | arm | disarm | pause | resume | reset-estop | home | stop | \
+pub const HELP: &str =
+    "status | arm | disarm | pause | resume | estop | reset-estop | home | stop | \
 speed-slow | speed-normal | speed-fast | speed-toggle | user [NAME] | macro NAME | \
 macro-record NAME | macro-point | macro-save | macro-cancel";
 
@@ -187,7 +190,7 @@ mod tests {
             parse_request("reset-estop"),
             Ok(Request::Command {
                 name: "reset-estop",
-                action: Action::ResetEStop
+                action: Action::CaregiverReset
             })
         );
         assert_eq!(

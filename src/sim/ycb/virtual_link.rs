@@ -46,6 +46,7 @@ pub fn to_input(s: &RobotState) -> RobotInput {
         f_ext: s.o_f_ext_hat_k,
         robot_mode: s.robot_mode,
         robot_error: s.errors.iter().any(|e| *e),
+        reflex: dgui_rt::fci::errors::ReflexClass::classify(s.error_mask() | s.reflex_mask()),
     }
 }
 
@@ -187,7 +188,7 @@ impl RobotLink for VirtualLink {
     }
 
     /// Restoring takes robot time (recovery); the driver runs it between ticks.
-    fn restore(&mut self) -> Result<Joints, LinkError> {
+    fn restore(&mut self, _: dgui_rt::estop_policy::Recovery) -> Result<Joints, LinkError> {
         Err(LinkError::Disconnected)
     }
 }

@@ -344,7 +344,13 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
                     }
                 }
                 Some(Restore::Waiting { until_ms }) if k >= until_ms => {
-                    if state.robot_mode == RobotMode::Reflex as u8 {
+                    // The e-stop policy decides which reflexes may be recovered; one it
+                    // refuses stays until a reset, the loop meanwhile keeps ticking.
+                    let class = dgui_rt::fci::errors::ReflexClass::classify(
+                        state.error_mask() | state.reflex_mask(),
+                    );
+                    if state.robot_mode == RobotMode::Reflex as u8 && exec.recovery().allows(class)
+                    {
                         link.start_recovery(&mut robot)?;
                         restore = Some(Restore::Recovering);
                     } else {
