@@ -369,3 +369,42 @@ fn only_the_caregiver_clears_caregiver_latches() {
     p.tick();
     assert_eq!(p.exec.mode(), Mode::Disarmed);
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Requirement (issue 12.7): an e-stop keeps the path: every joint reaches zero
+    /// within a few ms of the others, and the TCP stops on the line it was moving along.
+    #[test]
+    fn estop_stops_every_joint_together_along_the_path(
+        v in proptest::array::uniform3(-0.8f64..0.8), ms in 100u32..600,
+    ) {
+        let mut p = Plant::ready();
+        p.arm();
+        p.drive(v, ms);
+        let tcp = p.exec.config().tcp;
+        let d0 = tcp_velocity(&p.q, &p.dq, &tcp);
+        let speed = (d0[0] * d0[0] + d0[1] * d0[1] + d0[2] * d0[2]).sqrt();
+        prop_assume!(speed > 0.05);
+        let p0 = p.tcp();
+        p.exec.on_action(Action::EStop);
+        let mut zero_at = [None; 7];
+        for k in 0..1500u32 {
+            let out = p.tick();
+            for i in 0..7 {
+                if out.dq_c[i] == 0.0 && zero_at[i].is_none() { zero_at[i] = Some(k); }
+                if out.dq_c[i] != 0.0 { zero_at[i] = None; }
+            }
+        }
+        let z: Vec<u32> = zero_at.iter().map(|z| z.unwrap_or(0)).collect();
+        let moving: Vec<u32> = z.iter().copied().filter(|k| *k > 0).collect();
+        if let (Some(lo), Some(hi)) = (moving.iter().min(), moving.iter().max()) {
+            prop_assert!(hi - lo <= 5, "joints stopped at {:?}", z);
+        }
+        let t = p.tcp();
+        let d: [f64; 3] = core::array::from_fn(|i| t[i] - p0[i]);
+        let along: f64 = (0..3).map(|i| d[i] * d0[i] / speed).sum();
+        let lateral = (0..3).map(|i| (d[i] - along * d0[i] / speed).powi(2)).sum::<f64>().sqrt();
+        prop_assert!(lateral <= 0.5e-3 + 0.05 * along.abs(), "stopped {} off the line after {} along it", lateral, along);
+    }
+}
