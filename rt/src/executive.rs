@@ -372,7 +372,8 @@ impl Executive {
     }
 
     fn in_contact(&self) -> bool {
-        !(self.force_n < self.release_n())
+        // A NaN force counts as contact: we cannot show it is released.
+        self.force_n >= self.release_n() || self.force_n.is_nan()
     }
 
     fn enter_retreat(&mut self, r: EStopReason) {
@@ -431,7 +432,7 @@ impl Executive {
         }
         let u = [f_ext[0] / n, f_ext[1] / n, f_ext[2] / n];
         let along = i.v[0] * u[0] + i.v[1] * u[1] + i.v[2] * u[2];
-        if !(along > 0.0) {
+        if along.is_nan() || along <= 0.0 {
             return [0.0; 3];
         }
         let s = along.min(self.cfg.retreat_speed);

@@ -98,7 +98,7 @@ proptest! {
         latch(&mut p, c);
         let latched = p.exec.mode();
         for k in 0..wait {
-            if k as usize % (wait as usize / tries + 1) == 0 {
+            if (k as usize).is_multiple_of(wait as usize / tries + 1) {
                 p.exec.on_action(Action::Arm);
             }
             p.tick();
