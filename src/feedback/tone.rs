@@ -67,6 +67,8 @@ pub fn pattern(cue: &Cue) -> &'static [Segment] {
             Mode::Disarmed => DISARMED,
             // The watcher reports entering the e-stop as `Cue::EStop`; same sound anyway.
             Mode::EStop(_) => ESTOP,
+            // Guarded motion only: it must not sound like being armed.
+            Mode::Retreat(_) => PAUSED,
         },
         Cue::Refused => REFUSED,
         Cue::ConfirmPending => CONFIRM_PENDING,
