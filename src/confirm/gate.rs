@@ -251,6 +251,8 @@ mod tests {
                 Action::Home,
                 Action::MoveTo([0; 3]),
                 Action::Macro(0),
+                // `estop` is a stop: never listed, never waits for the switch.
+                Action::CaregiverReset,
             ]
         );
     }
