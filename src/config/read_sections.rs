@@ -81,6 +81,7 @@ pub fn read_config(root: &Table<'_, '_>) -> Config {
     s.field("min", &mut c.cage.min);
     s.field("max", &mut c.cage.max);
     s.field("decel", &mut c.cage.decel);
+    s.field("breach_tolerance_mm", &mut c.cage.breach_tolerance_mm);
     s.finish();
 
     let s = root.section("rt");
