@@ -16,6 +16,24 @@ fn dgui(args: &[&str]) -> (bool, String, String) {
     )
 }
 
+/// A scratch directory `tag` holding `frame.png` rendered from `config`; returns
+/// (directory, frame, render-test-frame's JSON report).
+fn rendered_frame(tag: &str, config: &Path) -> (std::path::PathBuf, std::path::PathBuf, String) {
+    let dir = std::env::temp_dir().join(format!("dgui-vision-cli-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let frame = dir.join("frame.png");
+    let (ok, out, err) = dgui(&[
+        "render-test-frame",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        frame.to_str().unwrap(),
+    ]);
+    assert!(ok, "render-test-frame refused {}: {err}", config.display());
+    assert!(!err.contains("unknown key"), "{err}");
+    (dir, frame, out)
+}
+
 #[test]
 fn inspect_finds_the_rendered_plate_and_the_button_under_the_gaze() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -108,18 +126,7 @@ fn inspect_finds_the_rendered_plate_and_the_button_under_the_gaze() {
 fn layout_tools_accept_the_service_config() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let service = root.join("config/dgui.toml");
-    let dir = std::env::temp_dir().join(format!("dgui-vision-cli-svc-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let frame = dir.join("frame.png");
-    let (ok, out, err) = dgui(&[
-        "render-test-frame",
-        "--config",
-        service.to_str().unwrap(),
-        "--out",
-        frame.to_str().unwrap(),
-    ]);
-    assert!(ok, "render-test-frame refused dgui.toml: {err}");
-    assert!(!err.contains("unknown key"), "{err}");
+    let (dir, frame, out) = rendered_frame("svc", &service);
     let r: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(!r["buttons_in_view"].as_array().unwrap().is_empty());
     let (ok, out, err) = dgui(&[
@@ -153,17 +160,7 @@ fn a_closed_stdout_ends_the_program_quietly() {
     use std::process::Stdio;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let cfg = root.join("config/layouts/default.toml");
-    let dir = std::env::temp_dir().join(format!("dgui-vision-cli-pipe-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let frame = dir.join("frame.png");
-    let (ok, _, err) = dgui(&[
-        "render-test-frame",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        frame.to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
+    let (dir, frame, _) = rendered_frame("pipe", &cfg);
     let mut child = Command::new(env!("CARGO_BIN_EXE_dgui"))
         .args(["inspect", "--config", cfg.to_str().unwrap()])
         .args(["--image", frame.to_str().unwrap(), "--json"])
