@@ -400,3 +400,32 @@ fn a_control_group_that_does_not_exist_is_an_error() {
     let d = find(&errs, "control.socket");
     assert!(d.message.contains("absolute"), "{d}");
 }
+
+/// A config far larger than any real one is refused before the TOML parser sees it, so a
+/// 50 MB file cannot balloon the service's memory; the message says why.
+#[test]
+fn an_oversized_config_is_refused_before_it_is_parsed() {
+    let dir = Scratch::new("cfg-huge");
+    let mut src = with_files(&dir, "");
+    while src.len() < 2 * 1024 * 1024 {
+        src.push_str("# padding padding padding padding padding padding padding padding\n");
+    }
+    let errs = errors_in(&dir, &src);
+    assert_eq!(errs.len(), 1, "{errs:#?}");
+    assert!(
+        errs[0]
+            .to_string()
+            .contains("more than any configuration needs"),
+        "{}",
+        errs[0]
+    );
+}
+
+/// The range told is the field's own, not the storage type's.
+#[test]
+fn a_negative_rt_priority_is_told_the_real_range() {
+    let dir = Scratch::new("cfg-prio");
+    let errs = errors_in(&dir, &with_files(&dir, "[rt]\npriority = -1\n"));
+    let e = find(&errs, "rt.priority").to_string();
+    assert!(e.contains("-1 is outside 1..=99"), "{e}");
+}

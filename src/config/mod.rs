@@ -34,7 +34,7 @@ pub fn load(path: &Path) -> Result<Loaded, ConfigErrors> {
 }
 
 pub fn load_with(path: &Path, checks: &FileChecks) -> Result<Loaded, ConfigErrors> {
-    let src = std::fs::read_to_string(path).map_err(|e| {
+    let src = crate::interface::diagnostic::read_text(path).map_err(|e| {
         ConfigErrors::one(Diagnostic::at_line(
             Problem::MissingFile,
             path,

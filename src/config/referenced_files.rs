@@ -35,7 +35,8 @@ pub const AUTHORS_CSV_HEADER: &str = "Button ID,x0,y0,x1,y1,Parent ID,xp,yp,zp,q
 /// it in `FileChecks::layout`. Until then this checks what can be checked without it: the
 /// format by extension, the CSV header the authors' loader expects, TOML syntax.
 pub fn validate_layout(path: &Path) -> Result<(), Vec<String>> {
-    let text = std::fs::read_to_string(path).map_err(|e| vec![format!("cannot read: {e}")])?;
+    let text = crate::interface::diagnostic::read_text(path)
+        .map_err(|e| vec![format!("cannot read: {e}")])?;
     match path.extension().and_then(|e| e.to_str()) {
         Some("csv") => {
             let header = text

@@ -226,7 +226,9 @@ impl Default for CageConfig {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RtConfig {
     /// SCHED_FIFO priority of the RT thread: above the IRQ threads (50), below 99.
-    pub priority: u8,
+    /// Read as a wide signed number so `priority = -1` is told the real range (1..=99),
+    /// not the storage type's.
+    pub priority: i64,
     /// CPU to pin the RT thread to (an isolated one); none ⇒ not pinned.
     pub cpu: Option<usize>,
     /// mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts.

@@ -413,13 +413,13 @@ fn cage(c: &Config, k: &mut Checker<'_, '_>) {
 
 fn rt(c: &Config, k: &mut Checker<'_, '_>) {
     let r = &c.rt;
-    k.range_u(
-        "rt.priority",
-        u64::from(r.priority),
-        1,
-        99,
-        " (SCHED_FIFO priorities)",
-    );
+    if !(1..=99).contains(&r.priority) {
+        k.error(
+            Problem::OutOfRange,
+            "rt.priority",
+            format!("{} is outside 1..=99 (SCHED_FIFO priorities)", r.priority),
+        );
+    }
     if (1..=50).contains(&r.priority) {
         k.warn(
             Problem::OutOfRange,

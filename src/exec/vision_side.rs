@@ -33,6 +33,10 @@ pub struct VisionSide {
     seq: u32,
     user_moving: bool,
     dropped_reported: u64,
+    /// The RT heartbeat as the last `poll` saw it, and when the last drop was reported:
+    /// they tell a stalled loop from a flood of input.
+    heartbeat: u64,
+    heartbeat_at_report: u64,
 }
 
 impl VisionSide {
@@ -43,6 +47,8 @@ impl VisionSide {
             seq: 0,
             user_moving: false,
             dropped_reported: 0,
+            heartbeat: 0,
+            heartbeat_at_report: 0,
         }
     }
 
@@ -56,6 +62,7 @@ impl VisionSide {
         commands: &dyn CommandSink,
         now: Instant,
     ) {
+        self.heartbeat = health.heartbeat.load(std::sync::atomic::Ordering::Relaxed);
         // A latch may only carry on while the executive lets the arm move.
         vision
             .pipeline
@@ -91,9 +98,16 @@ impl VisionSide {
                 intents.push(i);
                 let d = intents.dropped();
                 if d > self.dropped_reported && d.is_power_of_two() {
-                    tracing::warn!(
-                        "intent queue full: {d} intents dropped so far (RT loop not draining?)"
-                    );
+                    // Name the side that is behind: a stalled RT loop stops its heartbeat;
+                    // gaze arriving faster than the 200 Hz step takes it does not.
+                    let hb = self.heartbeat;
+                    let why = if hb == self.heartbeat_at_report {
+                        "the RT loop is not draining it (its heartbeat stopped)"
+                    } else {
+                        "gaze is arriving faster than the control step takes it (flooded or duplicated input?)"
+                    };
+                    self.heartbeat_at_report = hb;
+                    tracing::warn!("intent queue full: {d} intents dropped so far: {why}");
                 }
                 self.dropped_reported = d;
             }

@@ -281,3 +281,34 @@ mod tests {
         assert_eq!(line_col(s, 10_000).0, 4);
     }
 }
+
+/// Largest configuration, layout, calibration or profile file read. Real ones are a few
+/// kB; anything this large is a mistake (or an attack) and is refused before parsing, so a
+/// huge file cannot balloon memory in the TOML parser.
+pub const MAX_TEXT_FILE: u64 = 1024 * 1024;
+
+/// `std::fs::read_to_string`, refusing files over [`MAX_TEXT_FILE`] before reading them
+/// (and stopping at the limit should the file grow meanwhile).
+pub fn read_text(path: &Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let f = std::fs::File::open(path)?;
+    let too_big = |n: u64| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "{n} bytes is more than any configuration needs (at most {} KiB are read)",
+                MAX_TEXT_FILE / 1024
+            ),
+        )
+    };
+    let len = f.metadata()?.len();
+    if len > MAX_TEXT_FILE {
+        return Err(too_big(len));
+    }
+    let mut s = String::new();
+    f.take(MAX_TEXT_FILE + 1).read_to_string(&mut s)?;
+    if s.len() as u64 > MAX_TEXT_FILE {
+        return Err(too_big(s.len() as u64));
+    }
+    Ok(s)
+}
