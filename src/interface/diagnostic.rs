@@ -267,21 +267,6 @@ impl<'a> Sink<'a> {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn line_col_counts_from_one() {
-        let s = "a = 1\n[x]\nb = é2\n";
-        assert_eq!(line_col(s, 0), (1, 1));
-        assert_eq!(line_col(s, 6), (2, 1));
-        let i = s.find('2').unwrap();
-        assert_eq!(line_col(s, i), (3, 6));
-        assert_eq!(line_col(s, 10_000).0, 4);
-    }
-}
-
 /// Largest configuration, layout, calibration or profile file read. Real ones are a few
 /// kB; anything this large is a mistake (or an attack) and is refused before parsing, so a
 /// huge file cannot balloon memory in the TOML parser.
@@ -311,4 +296,19 @@ pub fn read_text(path: &Path) -> std::io::Result<String> {
         return Err(too_big(s.len() as u64));
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_col_counts_from_one() {
+        let s = "a = 1\n[x]\nb = é2\n";
+        assert_eq!(line_col(s, 0), (1, 1));
+        assert_eq!(line_col(s, 6), (2, 1));
+        let i = s.find('2').unwrap();
+        assert_eq!(line_col(s, i), (3, 6));
+        assert_eq!(line_col(s, 10_000).0, 4);
+    }
 }
