@@ -59,6 +59,11 @@ pub struct ReasonPolicy {
     pub cleared_by: ClearedBy,
     pub after_reset: AfterReset,
     pub recovery: RobotRecovery,
+    /// The user's deliberate Arm dwell may clear it too (reset and arm in one act), once
+    /// the cause is gone. Only for stops of the link, where nothing touched anything and
+    /// nothing failed but the connection: a user whose layout has an ARM button but no
+    /// RESET button must not need a caregiver after a WiFi or scheduling hiccup.
+    pub arm_clears: bool,
     /// A latch shows the strictest cause seen: a higher rank replaces a lower one.
     pub rank: u8,
 }
@@ -76,6 +81,7 @@ pub const POLICY: [ReasonPolicy; 9] = [
         cleared_by: ClearedBy::User,
         after_reset: AfterReset::RetreatWhileInContact,
         recovery: RobotRecovery::AfterReset,
+        arm_clears: false,
         rank: 3,
     },
     ReasonPolicy {
@@ -86,6 +92,7 @@ pub const POLICY: [ReasonPolicy; 9] = [
         cleared_by: ClearedBy::User,
         after_reset: AfterReset::RetreatWhileInContact,
         recovery: RobotRecovery::AfterReset,
+        arm_clears: false,
         rank: 3,
     },
     ReasonPolicy {
@@ -96,6 +103,7 @@ pub const POLICY: [ReasonPolicy; 9] = [
         cleared_by: ClearedBy::Caregiver,
         after_reset: AfterReset::Disarmed,
         recovery: RobotRecovery::AfterReset,
+        arm_clears: false,
         rank: 4,
     },
     ReasonPolicy {
@@ -106,6 +114,7 @@ pub const POLICY: [ReasonPolicy; 9] = [
         cleared_by: ClearedBy::User,
         after_reset: AfterReset::Disarmed,
         recovery: RobotRecovery::Automatic,
+        arm_clears: false,
         rank: 1,
     },
     ReasonPolicy {
@@ -116,6 +125,7 @@ pub const POLICY: [ReasonPolicy; 9] = [
         cleared_by: ClearedBy::User,
         after_reset: AfterReset::Disarmed,
         recovery: RobotRecovery::Automatic,
+        arm_clears: true,
         rank: 1,
     },
     ReasonPolicy {
@@ -126,6 +136,7 @@ pub const POLICY: [ReasonPolicy; 9] = [
         cleared_by: ClearedBy::User,
         after_reset: AfterReset::Disarmed,
         recovery: RobotRecovery::Automatic,
+        arm_clears: true,
         rank: 1,
     },
     ReasonPolicy {
@@ -136,6 +147,7 @@ pub const POLICY: [ReasonPolicy; 9] = [
         cleared_by: ClearedBy::User,
         after_reset: AfterReset::Disarmed,
         recovery: RobotRecovery::AfterReset,
+        arm_clears: false,
         rank: 2,
     },
     ReasonPolicy {
@@ -146,6 +158,7 @@ pub const POLICY: [ReasonPolicy; 9] = [
         cleared_by: ClearedBy::Caregiver,
         after_reset: AfterReset::Disarmed,
         recovery: RobotRecovery::Automatic,
+        arm_clears: false,
         rank: 2,
     },
     ReasonPolicy {
@@ -156,6 +169,7 @@ pub const POLICY: [ReasonPolicy; 9] = [
         cleared_by: ClearedBy::Caregiver,
         after_reset: AfterReset::Disarmed,
         recovery: RobotRecovery::AfterReset,
+        arm_clears: false,
         rank: 5,
     },
 ];
@@ -233,9 +247,10 @@ pub fn write_markdown(out: &mut impl core::fmt::Write) -> core::fmt::Result {
             CauseGone::StatesArrive => "states arrive again",
             CauseGone::RobotRecovered => "robot reports no error",
         };
-        let by = match p.cleared_by {
-            ClearedBy::User => "user (reset dwell) or caregiver",
-            ClearedBy::Caregiver => "caregiver only (`dgui ctl reset-estop`)",
+        let by = match (p.cleared_by, p.arm_clears) {
+            (ClearedBy::User, true) => "user (reset or arm dwell) or caregiver",
+            (ClearedBy::User, false) => "user (reset dwell) or caregiver",
+            (ClearedBy::Caregiver, _) => "caregiver only (`dgui ctl reset-estop`)",
         };
         let after = match p.after_reset {
             AfterReset::Disarmed => "disarmed",

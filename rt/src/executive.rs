@@ -460,7 +460,16 @@ impl Executive {
                 self.arm();
                 true
             }
-            // Never from an e-stop: reset first (to Disarmed or Retreat), then arm.
+            // From an e-stop only where the policy lets the Arm dwell reset it too (link
+            // stops); everything else needs the reset first (to Disarmed or Retreat).
+            (Action::Arm, Mode::EStop(r)) if policy(r).arm_clears => {
+                let cleared = self.reset(r, ClearedBy::User);
+                let armable = cleared && self.mode == Mode::Disarmed && self.causes_clear();
+                if armable {
+                    self.arm();
+                }
+                armable
+            }
             (Action::Arm, Mode::Armed | Mode::Paused) => true,
             (Action::EStop, _) => {
                 self.estop(EStopReason::Operator);

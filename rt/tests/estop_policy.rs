@@ -93,6 +93,8 @@ proptest! {
     /// however long ago the cause went away; a reset then Arm does.
     #[test]
     fn arm_never_clears_an_estop(c in cause(), wait in 0u32..2500, tries in 1usize..20) {
+        // Link stops are the policy's exception (`arm_clears`), proven below.
+        prop_assume!(!matches!(c, Cause::LinkLoss | Cause::Reflex(ReflexClass::Communication)));
         let mut p = Plant::ready();
         p.arm();
         latch(&mut p, c);
@@ -407,4 +409,43 @@ proptest! {
         let lateral = (0..3).map(|i| (d[i] - along * d0[i] / speed).powi(2)).sum::<f64>().sqrt();
         prop_assert!(lateral <= 0.5e-3 + 0.05 * along.abs(), "stopped {} off the line after {} along it", lateral, along);
     }
+}
+
+/// Requirement (policy `arm_clears`): a stop of the link alone (link loss, communication
+/// reflex) is cleared by the user's deliberate Arm dwell too — but only once the cause is
+/// gone: while states are missing or the robot still reports the reflex, Arm is refused.
+#[test]
+fn a_link_stop_is_cleared_by_arm_only_once_the_link_is_back() {
+    let mut p = Plant::ready();
+    p.arm();
+    p.exec.on_link_lost();
+    assert!(matches!(p.exec.mode(), Mode::EStop(_)));
+    p.exec.on_action(Action::Arm);
+    assert!(
+        matches!(p.exec.mode(), Mode::EStop(_)),
+        "armed with the link down"
+    );
+    p.tick();
+    p.exec.on_action(Action::Arm);
+    p.tick();
+    assert_eq!(
+        p.exec.mode(),
+        Mode::Armed,
+        "states are back: a deliberate Arm re-arms"
+    );
+
+    tick_with(&mut p, ReflexClass::Communication);
+    assert!(matches!(p.exec.mode(), Mode::EStop(_)));
+    for _ in 0..50 {
+        p.exec.on_action(Action::Arm);
+        tick_with(&mut p, ReflexClass::Communication);
+        assert!(
+            matches!(p.exec.mode(), Mode::EStop(_)),
+            "armed while the robot is in reflex"
+        );
+    }
+    p.tick();
+    p.exec.on_action(Action::Arm);
+    p.tick();
+    assert_eq!(p.exec.mode(), Mode::Armed);
 }

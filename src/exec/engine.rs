@@ -27,6 +27,15 @@ pub const RECORD_QUEUE: usize = 4096;
 
 /// Makes the robot link on the RT thread (blocking connect is allowed there: the robot
 /// socket is the one IO the RT thread does). Must keep `health` beating while it waits.
+/// Sets `Health::stopped` when dropped, so a panic on the RT thread still reports itself.
+struct StoppedOnExit(Arc<Health>);
+
+impl Drop for StoppedOnExit {
+    fn drop(&mut self) {
+        self.0.stopped.store(true, Ordering::Release);
+    }
+}
+
 pub trait LinkFactory: Send {
     fn name(&self) -> &'static str;
     fn connect(
@@ -203,6 +212,9 @@ impl RtEngine for ExecEngine {
             .name("dgui-rt".into())
             .stack_size(1 << 20)
             .spawn(move || -> anyhow::Result<()> {
+                // Whatever ends this thread — a return, an error, or a panic unwinding out
+                // of the loop — the supervisor must see "RT loop stopped", not a stall.
+                let _stopped = StoppedOnExit(h2.clone());
                 let grant = runner::setup_current_thread(&settings);
                 h2.fifo.store(grant.fifo, Ordering::Release);
                 h2.mlocked.store(grant.mlocked, Ordering::Release);
@@ -223,7 +235,6 @@ impl RtEngine for ExecEngine {
                     runner::run(link.as_mut(), &mut exec, &mut io, &s2);
                     Ok(())
                 })();
-                h2.stopped.store(true, Ordering::Release);
                 result
             })?;
         let grant = grant_rx
