@@ -99,7 +99,6 @@ fn users_switch_live_and_home_and_macros_drive_the_simulated_panda() {
     let sim = SimPanda::spawn(SimConfig {
         listen: IpAddr::V4(ROBOT),
         initial_q: START,
-        loss_limit: 200,
         ..SimConfig::default()
     })
     .expect("sim robot");

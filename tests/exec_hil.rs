@@ -34,11 +34,9 @@ struct Rig {
 impl Rig {
     fn new(n: u8, cfg: ExecConfig) -> Rig {
         let ip = IpAddr::V4(Ipv4Addr::new(127, 0, 0, n));
-        // Loosened loss rule: a loaded 2-core CI VM can stall a thread for >20 ms.
         let sim = SimPanda::spawn(SimConfig {
             listen: ip,
             initial_q: START,
-            loss_limit: 200,
             ..SimConfig::default()
         })
         .expect("sim");

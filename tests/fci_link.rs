@@ -80,7 +80,7 @@ fn version_mismatch_is_refused_with_both_versions_named() {
 
 #[test]
 fn client_that_stops_answering_gets_communication_constraints_violation_and_recovers() {
-    let sim = sim(23, |c| c.loss_limit = 100);
+    let sim = sim(23, |_| {});
     let mut c = connect(23);
     start_velocity_motion(&mut c);
     drive(&mut c, 200, |_, _| [0.0; 7]).expect("holding still");
@@ -117,7 +117,8 @@ fn client_that_stops_answering_gets_communication_constraints_violation_and_reco
         }
         other => panic!("expected MotionAborted, got {other:?}"),
     }
-    assert!(sim.world().link.missed_cycles >= 100);
+    // The robot stops itself after 20 lost commands in a row, as a real Panda does.
+    assert!(sim.world().link.missed_cycles >= 20);
     c.automatic_error_recovery().expect("recovery accepted");
     let idle = wait_state(&mut c, 2000, |s| s.robot_mode == RobotMode::Idle as u8)
         .expect("idle after recovery");

@@ -19,7 +19,6 @@ fn sim() -> dgui::sim::panda::SimHandle {
     SimPanda::spawn(SimConfig {
         listen: IpAddr::V4(ROBOT),
         initial_q: START,
-        loss_limit: 200,
         ..SimConfig::default()
     })
     .expect("sim")

@@ -16,11 +16,10 @@ pub fn ip(n: u8) -> IpAddr {
     IpAddr::V4(Ipv4Addr::new(127, 0, 0, n))
 }
 
-/// A simulator on 127.0.0.N with a loss budget wide enough for a loaded 2-core VM.
+/// A simulator on 127.0.0.N with the robot's own rule (20 lost commands stop it).
 pub fn sim(n: u8, tweak: impl FnOnce(&mut SimConfig)) -> SimHandle {
     let mut cfg = SimConfig {
         listen: ip(n),
-        loss_limit: 1000,
         ..SimConfig::default()
     };
     tweak(&mut cfg);
