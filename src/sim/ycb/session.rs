@@ -461,22 +461,64 @@ fn watch_session(
     let w = sim.world();
     let link = w.link;
     tl.update(&w);
-    let (score, positions) = score_world(&w, n);
-    let end = if shared.done.load(Ordering::Acquire) {
+    let completed = shared.done.load(Ordering::Acquire);
+    let end = if completed {
         last_release.max(t0)
     } else {
         w.message_id
     };
+    Ok(session_result(
+        o,
+        &w,
+        Watched {
+            tl: &tl,
+            pick_start: &pick_start,
+            t0,
+            end,
+            completed,
+            timed_out,
+            rearms,
+            gave_up,
+            reflexes,
+            missed_commands: link.missed_cycles - w0.link.missed_cycles,
+            late_commands: link.late - w0.link.late,
+            sim_paused_ms: link.skipped_ticks - w0.link.skipped_ticks,
+        },
+    ))
+}
+
+/// What a session's watcher saw, whichever clock the session ran on.
+pub(super) struct Watched<'a> {
+    pub tl: &'a Timeline,
+    pub pick_start: &'a [u64],
+    /// Robot ms when the user started, and when the session ended.
+    pub t0: u64,
+    pub end: u64,
+    pub completed: bool,
+    pub timed_out: bool,
+    pub rearms: usize,
+    pub gave_up: usize,
+    pub reflexes: Vec<String>,
+    pub missed_commands: u64,
+    pub late_commands: u64,
+    pub sim_paused_ms: u64,
+}
+
+/// The YCB form for the final world `w`: scores, per-block times, the link figures.
+pub(super) fn session_result(o: &SessionOptions, w: &WorldSnapshot, s: Watched) -> SessionResult {
+    let n = o.blocks;
+    let (score, positions) = score_world(w, n);
+    let secs = |ms: u64| ms.saturating_sub(s.t0) as f64 * 1e-3;
     let blocks: Vec<BlockResult> = (0..n)
         .map(|i| {
-            let g = tl.grasped[i];
-            let r = tl.released[i];
+            let g = s.tl.grasped[i];
+            let r = s.tl.released[i];
             let oc = score.outcomes[i];
             BlockResult {
                 block: i + 1,
                 picked_at_s: g.map(secs),
                 placed_at_s: r.map(secs),
-                pick_s: g.map(|g| g.saturating_sub(pick_start[i]) as f64 * 1e-3),
+                pick_s: g.map(|g| g.saturating_sub(s.pick_start[i]) as f64 * 1e-3),
                 place_s: match (g, r) {
                     (Some(g), Some(r)) => Some(r.saturating_sub(g) as f64 * 1e-3),
                     _ => None,
@@ -489,26 +531,25 @@ fn watch_session(
         .collect();
     let picks: Vec<f64> = blocks.iter().filter_map(|b| b.pick_s).collect();
     let places: Vec<f64> = blocks.iter().filter_map(|b| b.place_s).collect();
-    let counts = OUTCOMES.map(|oc| score.count(oc));
-    Ok(SessionResult {
+    SessionResult {
         seed: o.seed,
         score: score.total,
         max_score: 2 * n as i32,
-        counts,
-        total_s: secs(end),
+        counts: OUTCOMES.map(|oc| score.count(oc)),
+        total_s: secs(s.end),
         mean_pick_s: mean(&picks),
         mean_place_s: mean(&places),
-        completed: shared.done.load(Ordering::Acquire),
-        timed_out,
-        rearms,
-        gave_up,
+        completed: s.completed,
+        timed_out: s.timed_out,
+        rearms: s.rearms,
+        gave_up: s.gave_up,
         user: o.user,
         width: o.width,
         height: o.height,
-        robot_reflexes: reflexes,
-        missed_commands: link.missed_cycles - w0.link.missed_cycles,
-        late_commands: link.late - w0.link.late,
-        sim_paused_ms: link.skipped_ticks - w0.link.skipped_ticks,
+        robot_reflexes: s.reflexes,
+        missed_commands: s.missed_commands,
+        late_commands: s.late_commands,
+        sim_paused_ms: s.sim_paused_ms,
         blocks,
-    })
+    }
 }

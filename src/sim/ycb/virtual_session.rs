@@ -53,7 +53,7 @@ use serde::Serialize;
 use super::camera::{CameraSetup, OverlayOpts, SceneCamera};
 use super::config_gen;
 use super::policy::Event;
-use super::session::{score_world, BlockResult, SessionOptions, SessionResult, Timeline, OUTCOMES};
+use super::session::{SessionOptions, SessionResult, Timeline};
 use super::table::{self, START_Q, TABLE_Z};
 use super::user::{SyntheticUser, UserSetup, UserShared};
 use super::virtual_gripper::VirtualGripper;
@@ -513,55 +513,29 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
     st.gaze_samples = glasses.times.samples;
 
     let completed = shared.done.load(Ordering::Acquire);
-    let (score, positions) = score_world(&w, n);
     let end = if completed {
         last_release.max(t0)
     } else {
         w.message_id
     };
-    let blocks: Vec<BlockResult> = (0..n)
-        .map(|i| {
-            let g = tl.grasped[i];
-            let r = tl.released[i];
-            let oc = score.outcomes[i];
-            BlockResult {
-                block: i + 1,
-                picked_at_s: g.map(|g| secs(t0, g)),
-                placed_at_s: r.map(|r| secs(t0, r)),
-                pick_s: g.map(|g| g.saturating_sub(pick_start[i]) as f64 * 1e-3),
-                place_s: match (g, r) {
-                    (Some(g), Some(r)) => Some(r.saturating_sub(g) as f64 * 1e-3),
-                    _ => None,
-                },
-                outcome: oc.label(),
-                points: oc.points(),
-                position: positions[i],
-            }
-        })
-        .collect();
-    let picks: Vec<f64> = blocks.iter().filter_map(|b| b.pick_s).collect();
-    let places: Vec<f64> = blocks.iter().filter_map(|b| b.place_s).collect();
-    let result = SessionResult {
-        seed: o.seed,
-        score: score.total,
-        max_score: 2 * n as i32,
-        counts: OUTCOMES.map(|oc| score.count(oc)),
-        total_s: secs(t0, end),
-        mean_pick_s: super::session::mean(&picks),
-        mean_place_s: super::session::mean(&places),
-        completed,
-        timed_out,
-        rearms,
-        gave_up,
-        user: o.user,
-        width: o.width,
-        height: o.height,
-        robot_reflexes: reflexes,
-        missed_commands: robot.stats.missed_cycles,
-        late_commands: robot.stats.late,
-        sim_paused_ms: 0,
-        blocks,
-    };
+    let result = super::session::session_result(
+        o,
+        &w,
+        super::session::Watched {
+            tl: &tl,
+            pick_start: &pick_start,
+            t0,
+            end,
+            completed,
+            timed_out,
+            rearms,
+            gave_up,
+            reflexes,
+            missed_commands: robot.stats.missed_cycles,
+            late_commands: robot.stats.late,
+            sim_paused_ms: 0,
+        },
+    );
     Ok(VirtualRun {
         result,
         log,
