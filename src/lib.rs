@@ -12,7 +12,9 @@
 //! 7. [`sim`], [`bench`], [`print`];
 //! 8. [`cli`]: argument parsing and the one production wiring.
 
-pub mod interface;
+/// A crate of its own (`interface/`, no OpenCV) so the fuzz targets can link the CSV
+/// importer; re-exported so `crate::interface::…` reads as before.
+pub use dgui_interface as interface;
 pub mod sys;
 
 pub mod confirm;

@@ -37,7 +37,7 @@ impl VisionConfig {
     /// authors' camera calibration and the paper's profile.
     pub fn load(path: &Path) -> Result<Self, ConfigErrors> {
         let file = path.display().to_string();
-        let src = crate::interface::diagnostic::read_text(path)
+        let src = crate::diagnostic::read_text(path)
             .map_err(|e| ConfigErrors::one(Diagnostic::unreadable(path, &e)))?;
         match path.extension().and_then(|e| e.to_str()) {
             Some(e) if e.eq_ignore_ascii_case("csv") => {

@@ -57,7 +57,7 @@ impl UserProfile {
     /// before anything is switched.
     pub fn from_file(path: &Path, cage: &Cage) -> Result<Self, ConfigErrors> {
         let file = path.display().to_string();
-        let src = crate::interface::diagnostic::read_text(path)
+        let src = crate::diagnostic::read_text(path)
             .map_err(|e| ConfigErrors::one(Diagnostic::unreadable(path, &e)))?;
         let name = path
             .file_stem()

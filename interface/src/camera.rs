@@ -134,7 +134,7 @@ impl CameraModel {
 
     pub fn from_toml_file(path: &Path) -> Result<Self, ConfigErrors> {
         let file = path.display().to_string();
-        let src = crate::interface::diagnostic::read_text(path)
+        let src = crate::diagnostic::read_text(path)
             .map_err(|e| ConfigErrors::one(Diagnostic::unreadable(path, &e)))?;
         Self::from_toml_str(&file, &src)
     }

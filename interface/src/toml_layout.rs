@@ -115,7 +115,7 @@ pub fn parse(path: &Path, src: &str) -> Result<VisionConfig, ConfigErrors> {
         profile.and_then(|p| resolve(p, &file, "profile", &mut errs, Profile::from_toml_file));
     let interface = match (markers, csv) {
         (None, _) => None,
-        (Some(markers), Some((p, line))) => match crate::interface::diagnostic::read_text(&p) {
+        (Some(markers), Some((p, line))) => match crate::diagnostic::read_text(&p) {
             Ok(s) => match super::csv_layout::parse(&p.display().to_string(), &s, markers) {
                 Ok(i) => Some(i),
                 Err(e) => {
