@@ -19,8 +19,8 @@ case "$cmd" in
     cargo fmt --all -- --check
     echo "== cargo clippy"
     cargo clippy --workspace --all-targets --quiet -- -D warnings
-    echo "== the real-time core and the wire formats must not depend on tokio or opencv"
-    for core in dgui-rt dgui-wire; do
+    echo "== the real-time core, the wire formats and the interface model must not depend on tokio or opencv"
+    for core in dgui-rt dgui-wire dgui-interface; do
       if cargo tree -p "$core" -e normal --prefix none | grep -E '^(tokio|opencv)( |$)'; then
         echo "error: $core depends on tokio/opencv" >&2
         exit 1

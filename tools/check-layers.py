@@ -3,6 +3,11 @@
 top-level folder A to folder X must go down the stack (or sideways within one layer), and
 the folders must not form a cycle. Prints each violation as file:line and exits 1.
 
+The lowest layer also holds workspace crates the app re-exports under a module name
+(`pub use dgui_interface as interface;`): nothing in src/ may bring the folder back, and
+the crate itself may reach none of the app (its sources name no `dgui::`, its Cargo.toml
+lists only the dependencies below) so that the fuzz targets can build it without OpenCV.
+
 The stack, lowest first (design.md §10; lib.rs says the same):
 """
 import os
@@ -20,6 +25,12 @@ LAYERS = [
     ["cli"],
 ]
 LEVEL = {name: i for i, layer in enumerate(LAYERS) for name in layer}
+
+# Module name in src/ -> (crate folder beside src/, the dependencies it may have).
+CRATES = {
+    "interface": ("interface", {"dgui-rt", "nalgebra", "toml", "serde", "strsim"}),
+}
+APP_REF = re.compile(r"\bdgui::(\w+)")
 REF = re.compile(r"\b(?:crate|dgui)::(\w+)")
 
 
@@ -67,6 +78,12 @@ def scan(root):
             top = top[:-3] if top.endswith(".rs") else top
             if top in ("lib", "main"):
                 continue
+            if top in CRATES:
+                problems.append(
+                    f"{path}:1: '{top}' is the crate {CRATES[top][0]}/ (re-exported in lib.rs), "
+                    "not a folder of src/: move the file there"
+                )
+                continue
             if top not in LEVEL:
                 problems.append(f"{path}:1: folder '{top}' is in no layer (add it to tools/check-layers.py and lib.rs)")
                 continue
@@ -82,6 +99,44 @@ def scan(root):
                         f"(layer {LEVEL[to] + 1}), which is above it"
                     )
     return edges, problems
+
+
+def scan_crate(src_root, name):
+    """Problems in a re-exported crate: a path into the app, or a dependency it may not have."""
+    folder, allowed = CRATES[name]
+    crate = os.path.relpath(os.path.join(os.path.dirname(os.path.abspath(src_root)), folder))
+    problems = []
+    if not os.path.isdir(crate):
+        return [f"{crate}: the crate behind '{name}' is missing"]
+    for dirpath, _, files in os.walk(os.path.join(crate, "src")):
+        for f in sorted(files):
+            if not f.endswith(".rs"):
+                continue
+            path = os.path.join(dirpath, f)
+            with open(path, encoding="utf-8") as fh:
+                lines = [strip_comments(l) for l in fh.read().split("\n")]
+            for n, line in enumerate(lines, 1):
+                for m in APP_REF.finditer(line):
+                    problems.append(
+                        f"{path}:{n}: the {folder} crate (layer 1) reaches into the app "
+                        f"('dgui::{m.group(1)}'), which is above it"
+                    )
+    manifest = os.path.join(crate, "Cargo.toml")
+    section = None
+    with open(manifest, encoding="utf-8") as fh:
+        for n, line in enumerate(fh, 1):
+            line = line.split("#", 1)[0].strip()
+            head = re.match(r"\[([^\]]+)\]$", line)
+            if head:
+                section = head.group(1)
+                continue
+            dep = re.match(r"([A-Za-z0-9_-]+)\s*=", line)
+            if section == "dependencies" and dep and dep.group(1) not in allowed:
+                problems.append(
+                    f"{manifest}:{n}: dependency '{dep.group(1)}': the {folder} crate sits below "
+                    f"the app and must build without it (allowed: {', '.join(sorted(allowed))})"
+                )
+    return problems
 
 
 def cycles(edges):
@@ -109,6 +164,8 @@ def cycles(edges):
 def main():
     root = sys.argv[1] if len(sys.argv) > 1 else "src"
     edges, problems = scan(root)
+    for name in CRATES:
+        problems.extend(scan_crate(root, name))
     for cyc in cycles(edges):
         hops = []
         for a, b in zip(cyc, cyc[1:]):
