@@ -156,6 +156,16 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
                 "rotation q1..q4 is zero",
             ));
         }
+        // Components near f64::MAX overflow the norm: normalising would give NaN poses.
+        if errs.len() == before && !q.norm().is_finite() {
+            errs.push(Diagnostic::at_line(
+                Problem::OutOfRange,
+                file,
+                line,
+                "q1",
+                "rotation q1..q4 is too large to normalise",
+            ));
+        }
         if errs.len() > before {
             continue;
         }
@@ -165,8 +175,9 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
             marker_t_button: Isometry3::from_parts(Translation3::from(-p), rot),
         };
         let action = action.expect("checked above");
-        match buttons.iter().position(|b| b.id == id) {
-            Some(bi) => {
+        let same_action = buttons.iter().position(|b| b.action == action);
+        match (buttons.iter().position(|b| b.id == id), same_action) {
+            (Some(bi), _) => {
                 if buttons[bi].zone != zone {
                     errs.push(Diagnostic::at_line(
                         Problem::OutOfRange,
@@ -178,7 +189,22 @@ pub fn parse(file: &str, src: &str, markers: MarkerSpec) -> Result<Interface, Co
                 }
                 buttons[bi].parents.push(link);
             }
-            None => {
+            // The Button ID is the action, so a second spelling of one action ("S1Y" after
+            // "S1Y_+1") is a typo, not a second button: two would fight over the axis, and
+            // the writer, which spells each action one way, would merge them.
+            (None, Some(bi)) => {
+                errs.push(Diagnostic::at_line(
+                    Problem::Inconsistent,
+                    file,
+                    line,
+                    HEADER[0],
+                    format!(
+                        "'{id}' is the same action as '{}' on line {}: give every row of a button the same Button ID",
+                        buttons[bi].id, first_line[bi]
+                    ),
+                ));
+            }
+            (None, None) => {
                 buttons.push(Button {
                     id: id.clone(),
                     action,
