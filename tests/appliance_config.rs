@@ -91,11 +91,183 @@ fn shipped_config_is_the_paper_defaults() {
     assert_eq!(c.robot.fci_version, 5);
 }
 
+/// The values only a site knows, written as an integrator would.
+const SITE: &str =
+    "[robot]\naddress = \"10.1.2.3\"\n[cage]\nmin = [0.3, -0.2, 0.05]\nmax = [0.6, 0.2, 0.3]\n";
+
+/// An empty file used to start the service with a default robot address and a default
+/// cage, both someone else's. Now those three are the only things it is told it lacks.
 #[test]
-fn empty_file_means_defaults() {
+fn an_empty_file_is_refused_naming_the_robot_address_and_the_cage() {
     let dir = Scratch::new("cfg-empty");
     let src = with_files(&dir, "");
-    assert!(errors_in(&dir, &src).is_empty());
+    let errs = errors_in(&dir, &src);
+    let fields: Vec<&str> = errs.iter().map(|d| d.field.as_str()).collect();
+    assert_eq!(
+        fields,
+        ["robot.address", "cage.min", "cage.max"],
+        "{errs:#?}"
+    );
+    for d in &errs {
+        assert_eq!(d.problem, Problem::MissingKey, "{d}");
+        let s = d.to_string();
+        assert!(
+            s.starts_with(&format!(
+                "{}: {}: missing: ",
+                dir.path("dgui.toml").display(),
+                d.field
+            )),
+            "names the file and the field, and does not call it a default: {s}"
+        );
+    }
+    assert!(errs[0].message.contains("control box"), "{}", errs[0]);
+    assert!(errs[1].message.contains("lower corner"), "{}", errs[1]);
+}
+
+#[test]
+fn with_the_site_values_written_the_rest_is_the_paper_defaults() {
+    let dir = Scratch::new("cfg-site");
+    let loaded = config::load_with(
+        &dir.write("dgui.toml", &with_files(&dir, SITE)),
+        &ok_files(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let c = &loaded.config;
+    assert_eq!(c.robot.address, "10.1.2.3");
+    assert_eq!(
+        (c.cage.min, c.cage.max),
+        ([0.3, -0.2, 0.05], [0.6, 0.2, 0.3])
+    );
+    let d = Config::default();
+    assert_eq!(
+        (c.cage.decel, c.cage.breach_tolerance_mm),
+        (d.cage.decel, d.cage.breach_tolerance_mm)
+    );
+    assert_eq!(
+        (&c.profile, &c.limits, &c.safety),
+        (&d.profile, &d.limits, &d.safety)
+    );
+}
+
+/// Left out of a section that is there, the error points at the section's header.
+#[test]
+fn a_missing_site_value_points_at_its_section() {
+    let dir = Scratch::new("cfg-site-sec");
+    let src = with_files(
+        &dir,
+        "[robot]\nfci_version = 5\n[cage]\nmin = [0.3, -0.2, 0.05]\ndecel = 0.5\n",
+    );
+    let errs = errors_in(&dir, &src);
+    let d = find(&errs, "robot.address");
+    assert_eq!(
+        (d.problem, d.line),
+        (Problem::MissingKey, Some(line_of(&src, "[robot]")))
+    );
+    let d = find(&errs, "cage.max");
+    assert_eq!(
+        (d.problem, d.line),
+        (Problem::MissingKey, Some(line_of(&src, "[cage]")))
+    );
+    assert!(errs.iter().all(|d| d.field != "cage.min"), "{errs:#?}");
+}
+
+/// A site value written wrongly is a wrong value, not also a missing one.
+#[test]
+fn a_wrongly_written_site_value_is_named_once() {
+    let dir = Scratch::new("cfg-site-type");
+    let src = with_files(
+        &dir,
+        "[robot]\naddress = 17\n[cage]\nmin = [0.3, -0.2, 0.05]\nmax = [0.6, 0.2]\n",
+    );
+    let errs = errors_in(&dir, &src);
+    let on = |f: &str| errs.iter().filter(|d| d.field == f).collect::<Vec<_>>();
+    assert_eq!(on("robot.address").len(), 1, "{errs:#?}");
+    assert_eq!(on("robot.address")[0].problem, Problem::WrongType);
+    assert_eq!(on("cage.max").len(), 1, "{errs:#?}");
+    assert_eq!(on("cage.max")[0].problem, Problem::WrongType);
+}
+
+/// Every other error of the file is still reported beside the missing site values.
+#[test]
+fn missing_site_values_come_with_every_other_error() {
+    let dir = Scratch::new("cfg-site-all");
+    let src = with_files(&dir, "[safety]\nforce_n = 0\n");
+    let errs = errors_in(&dir, &src);
+    for f in ["robot.address", "cage.min", "cage.max", "safety.force_n"] {
+        find(&errs, f);
+    }
+}
+
+/// The shipped file is a template: installed as it is, the service refuses to start and
+/// check-config says exactly what to fill in.
+#[test]
+fn the_shipped_config_names_the_site_values_it_leaves_out() {
+    let dir = Scratch::new("cfg-shipped-site");
+    dir.valid_config();
+    let shipped = std::fs::read_to_string(std::path::Path::new(REPO).join("config/dgui.toml"))
+        .unwrap()
+        .replace(
+            "socket = \"/run/dgui/control\"",
+            &format!("socket = \"{}\"", dir.path("run/control").display()),
+        );
+    let file = dir.write("dgui.toml", &shipped);
+    let errs = config::load(&file).unwrap_err();
+    let fields: Vec<&str> = errs.iter().map(|d| d.field.as_str()).collect();
+    assert_eq!(fields, ["robot.address", "cage.min", "cage.max"], "{errs}");
+    let site: Vec<&str> = config::SITE_FIELDS.iter().map(|(f, _)| *f).collect();
+    assert_eq!(fields, site);
+    // The layout tools read the same file before the site is set up (to print the sheet).
+    let loaded = config::load_for_layout_tools(&file).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(loaded.config.cage, Config::default().cage);
+}
+
+/// `check-config` and `dgui run` on a file without the site values: both refuse naming
+/// the file and every missing field; the service notifies nothing and opens no socket.
+#[test]
+fn check_config_and_run_refuse_a_file_without_the_site_values() {
+    let dir = Scratch::new("cfg-site-cli");
+    let sd = FakeSystemd::bind(&dir);
+    dir.valid_config();
+    let text = std::fs::read_to_string(dir.path("dgui.toml"))
+        .unwrap()
+        .replacen("address = \"172.16.0.2\"", "", 1)
+        .replace(&format!("min = {PAPER_CAGE_MIN}"), "")
+        .replace(&format!("max = {PAPER_CAGE_MAX}"), "");
+    let cfg = dir.write("dgui.toml", &text);
+    let named = |stderr: &str| {
+        for f in ["robot.address", "cage.min", "cage.max"] {
+            assert!(
+                stderr.contains(&format!("{}:", cfg.display()))
+                    && stderr.contains(&format!("{f}: missing: ")),
+                "{f} not named: {stderr}"
+            );
+        }
+        assert!(stderr.contains("3 errors"), "{stderr}");
+    };
+    let out = Command::new(DGUI)
+        .arg("check-config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    named(&String::from_utf8_lossy(&out.stderr));
+
+    let out = Command::new(DGUI)
+        .args(["run", "--engine", "test-hook", "--config"])
+        .arg(&cfg)
+        .env("NOTIFY_SOCKET", &sd.path)
+        .env("WATCHDOG_USEC", "1000000")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(78), "EX_CONFIG");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    named(&stderr);
+    assert!(stderr.contains("nothing was started"), "{stderr}");
+    assert!(
+        sd.recv(Duration::from_millis(200)).is_none(),
+        "notified systemd"
+    );
+    assert!(!dir.path("run/control").exists(), "control socket created");
 }
 
 #[test]
@@ -333,7 +505,10 @@ fn check_config_cli_exits_0_with_a_summary_or_1_with_every_error() {
     );
     assert!(stderr.contains("interface.layout (default)"), "{stderr}");
     assert!(stderr.contains("camera.calibration (default)"), "{stderr}");
-    assert!(stderr.contains("5 errors"), "{stderr}");
+    for f in ["robot.address", "cage.min", "cage.max"] {
+        assert!(stderr.contains(&format!("{b}: {f}: missing: ")), "{stderr}");
+    }
+    assert!(stderr.contains("8 errors"), "{stderr}");
 
     let out = Command::new(DGUI)
         .args(["check-config", "/nonexistent/dgui.toml"])

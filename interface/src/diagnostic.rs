@@ -83,7 +83,7 @@ impl fmt::Display for Diagnostic {
         }
         if self.field.is_empty() {
             write!(f, " {}", self.message)
-        } else if self.line.is_none() {
+        } else if self.line.is_none() && self.problem != Problem::MissingKey {
             write!(f, " {} (default): {}", self.field, self.message)
         } else {
             write!(f, " {}: {}", self.field, self.message)

@@ -231,6 +231,24 @@ impl<'c, 's> Table<'c, 's> {
         }
     }
 
+    /// Like `field`, but a key left out is an error (`why` says what to write): for values
+    /// no default can be right for. Points at the table's header when the table is there.
+    pub fn required_field<T: FromToml>(&self, key: &str, out: &mut T, why: &str) {
+        match self.get(key) {
+            None => self.ctx.report(
+                Problem::MissingKey,
+                self.span.clone(),
+                &self.child_path(key),
+                format!("missing: {why}"),
+            ),
+            Some(v) => {
+                if let Some(x) = v.read::<T>() {
+                    *out = x;
+                }
+            }
+        }
+    }
+
     pub fn opt_field<T: FromToml>(&self, key: &str, out: &mut Option<T>) {
         if let Some(x) = self.get(key).and_then(|v| v.read::<T>()) {
             *out = Some(x);

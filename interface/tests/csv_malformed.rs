@@ -26,7 +26,9 @@ fn check(src: &str) -> Result<Interface, String> {
             assert!((1..=MAX_BUTTONS).contains(&iface.buttons.len()));
             for b in &iface.buttons {
                 let z = &b.zone;
-                assert!([z.x0, z.y0, z.x1, z.y1, b.size_m].iter().all(|v| v.is_finite()));
+                assert!([z.x0, z.y0, z.x1, z.y1, b.size_m]
+                    .iter()
+                    .all(|v| v.is_finite()));
                 for p in &b.parents {
                     let t = &p.marker_t_button;
                     assert!(t.translation.vector.iter().all(|v| v.is_finite()), "{t:?}");
@@ -34,7 +36,10 @@ fn check(src: &str) -> Result<Interface, String> {
                 }
             }
             let again = parse("again.csv", &write(&iface), MarkerSpec::default());
-            assert!(again.is_ok(), "the writer's own output is refused: {again:?}");
+            assert!(
+                again.is_ok(),
+                "the writer's own output is refused: {again:?}"
+            );
             Ok(iface)
         }
     }
@@ -59,7 +64,10 @@ fn one_action_spelt_two_ways_is_refused_naming_both_lines() {
 fn a_rotation_too_large_to_normalise_is_refused() {
     let src = format!("{OJOY}A,28,28,-28,-28,0,-60,0,0,1e300,1e300,0,0,0,\n");
     let e = check(&src).unwrap_err();
-    assert!(e.contains("q1: rotation q1..q4 is too large to normalise"), "{e}");
+    assert!(
+        e.contains("q1: rotation q1..q4 is too large to normalise"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 
 pub use crate::interface::diagnostic;
 pub use diagnostic::{ConfigErrors, Diagnostic, Problem, Severity};
+pub use read_sections::{Site, SITE_FIELDS};
 pub use referenced_files::{validate_calibration, validate_layout, FileChecks};
 pub use sections::*;
 
@@ -29,11 +30,24 @@ pub struct Loaded {
     pub warnings: Vec<Diagnostic>,
 }
 
+/// The service's file (`dgui run`, `check-config`, `dgui sim`): the robot's address and
+/// the cage must be written in it.
 pub fn load(path: &Path) -> Result<Loaded, ConfigErrors> {
     load_with(path, &FileChecks::default())
 }
 
 pub fn load_with(path: &Path, checks: &FileChecks) -> Result<Loaded, ConfigErrors> {
+    load_for(path, checks, Site::Required)
+}
+
+/// For tools that only read the layout, camera and profile the service file names
+/// (`inspect`, `print-layout`): a file whose site values are still to be filled in is
+/// accepted, with the defaults. Never for anything that moves the arm.
+pub fn load_for_layout_tools(path: &Path) -> Result<Loaded, ConfigErrors> {
+    load_for(path, &FileChecks::default(), Site::MayDefault)
+}
+
+fn load_for(path: &Path, checks: &FileChecks, site: Site) -> Result<Loaded, ConfigErrors> {
     let src = crate::interface::diagnostic::read_text(path).map_err(|e| {
         ConfigErrors::one(Diagnostic::at_line(
             Problem::MissingFile,
@@ -44,7 +58,7 @@ pub fn load_with(path: &Path, checks: &FileChecks) -> Result<Loaded, ConfigError
         ))
     })?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    parse_str(&src, path, &base, checks)
+    parse_str(&src, path, &base, checks, site)
 }
 
 /// Parses and validates `src` as if read from `file`; relative paths resolve against `base`.
@@ -53,12 +67,13 @@ pub fn parse_str(
     file: &Path,
     base: &Path,
     checks: &FileChecks,
+    site: Site,
 ) -> Result<Loaded, ConfigErrors> {
     let ctx = Ctx::new(file, src);
     let doc = ctx.parse_recoverable();
     let mut config = {
         let root = Table::root(&ctx, &doc);
-        let c = read_sections::read_config(&root);
+        let c = read_sections::read_config(&root, site);
         root.finish();
         c
     };

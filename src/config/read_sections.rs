@@ -4,13 +4,48 @@
 //! compares against `Config::default()`).
 
 use super::sections::*;
+use crate::interface::toml_values::FromToml;
 use crate::interface::tomlwalk::Table;
 
-pub fn read_config(root: &Table<'_, '_>) -> Config {
+/// Whether the values only the site can know must be written in the file.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Site {
+    /// Anything that may move the arm (`dgui run`, `check-config`, `dgui sim`).
+    Required,
+    /// Tools that read only the layout, camera and profile from the service's file
+    /// (`inspect`, `print-layout`): the sheet is printed before the robot is installed.
+    MayDefault,
+}
+
+/// The fields `Site::Required` insists on, with what to write.
+pub const SITE_FIELDS: [(&str, &str); 3] = [
+    ("robot.address", ROBOT_ADDRESS_WHY),
+    ("cage.min", CAGE_MIN_WHY),
+    ("cage.max", CAGE_MAX_WHY),
+];
+
+const ROBOT_ADDRESS_WHY: &str =
+    "the address of this site's Franka control box (e.g. \"172.16.0.2\"; \
+127.0.0.1 for `dgui sim-robot`); a default could drive another installation's robot";
+const CAGE_MIN_WHY: &str = "the lower corner [x, y, z] (m, robot base frame) of the box the tool \
+may not leave, measured on this site's table (the paper's: [0.30, -0.15, 0.03])";
+const CAGE_MAX_WHY: &str = "the upper corner [x, y, z] (m, robot base frame) of the box the tool \
+may not leave, measured on this site's table (the paper's: [0.70, 0.15, 0.23])";
+
+// Where this site's robot is and the box it may move in: a default would reach for some
+// other installation's robot, or move in some other table's box, without a word.
+fn site_field<T: FromToml>(t: &Table<'_, '_>, site: Site, key: &str, out: &mut T, why: &str) {
+    match site {
+        Site::Required => t.required_field(key, out, why),
+        Site::MayDefault => t.field(key, out),
+    }
+}
+
+pub fn read_config(root: &Table<'_, '_>, site: Site) -> Config {
     let mut c = Config::default();
 
     let s = root.section("robot");
-    s.field("address", &mut c.robot.address);
+    site_field(&s, site, "address", &mut c.robot.address, ROBOT_ADDRESS_WHY);
     s.field("fci_version", &mut c.robot.fci_version);
     s.field("link_timeout_ms", &mut c.robot.link_timeout_ms);
     s.field("tcp", &mut c.robot.tcp);
@@ -78,8 +113,8 @@ pub fn read_config(root: &Table<'_, '_>) -> Config {
     s.finish();
 
     let s = root.section("cage");
-    s.field("min", &mut c.cage.min);
-    s.field("max", &mut c.cage.max);
+    site_field(&s, site, "min", &mut c.cage.min, CAGE_MIN_WHY);
+    site_field(&s, site, "max", &mut c.cage.max, CAGE_MAX_WHY);
     s.field("decel", &mut c.cage.decel);
     s.field("breach_tolerance_mm", &mut c.cage.breach_tolerance_mm);
     s.finish();

@@ -1,6 +1,7 @@
 //! The whole-service configuration as plain structs. `Default` reproduces the paper's
-//! parameters (design §3–§4) so an empty file is a valid paper-faithful setup, apart from
-//! the two files only the integrator can supply: the glasses' calibration and the layout.
+//! parameters (design §3–§4). A file must still name what only its site can know — the
+//! robot's address and the cage (`read_sections::SITE_FIELDS`) — and the two files only
+//! the integrator can supply: the glasses' calibration and the layout.
 
 use std::path::PathBuf;
 

@@ -43,7 +43,7 @@ pub fn load(path: &Path) -> Result<VisionConfig> {
 }
 
 fn from_service_config(path: &Path) -> Result<VisionConfig> {
-    let loaded = config::load(path).map_err(|e| anyhow!("{e}"))?;
+    let loaded = config::load_for_layout_tools(path).map_err(|e| anyhow!("{e}"))?;
     let cfg = &loaded.config;
     let base = super::vision_hook::vision_config(cfg)?;
     let user = match (&cfg.users.dir, &cfg.users.active) {

@@ -11,6 +11,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+mod site;
+pub use site::*;
+
 pub const DGUI: &str = env!("CARGO_BIN_EXE_dgui");
 pub const REPO: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -38,7 +41,8 @@ impl Scratch {
         std::fs::write(&p, text).unwrap();
         p
     }
-    /// The shipped config plus the two files it references, control socket inside here.
+    /// The shipped config plus the files it references, with the site's values (the
+    /// paper's robot address and cage) written in, control socket inside here.
     pub fn valid_config(&self) -> PathBuf {
         let fixture =
             |rel: &str| std::fs::read_to_string(Path::new(REPO).join("config").join(rel)).unwrap();
@@ -49,6 +53,7 @@ impl Scratch {
         self.write("layouts/default.toml", &fixture("layouts/default.toml"));
         self.write("profiles/default.toml", &fixture("profiles/default.toml"));
         let shipped = std::fs::read_to_string(Path::new(REPO).join("config/dgui.toml")).unwrap();
+        let shipped = with_site_values(&shipped, PAPER_ROBOT);
         let sock = self.path("run/control");
         let text = shipped.replace(
             "socket = \"/run/dgui/control\"",

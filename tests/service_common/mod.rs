@@ -6,6 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+#[path = "../appliance_common/site.rs"]
+mod site;
+
 pub struct Service {
     pub child: Child,
     pub socket: PathBuf,
@@ -39,12 +42,8 @@ impl Service {
             std::fs::write(dir.join(rel), text).unwrap();
         }
         let socket = dir.join("control");
-        let cfg = std::fs::read_to_string(repo.join("config/dgui.toml"))
-            .unwrap()
-            .replace(
-                "address = \"172.16.0.2\"",
-                &format!("address = \"{robot}\""),
-            )
+        let shipped = std::fs::read_to_string(repo.join("config/dgui.toml")).unwrap();
+        let cfg = site::with_site_values(&shipped, robot)
             .replace(
                 "address = \"192.168.71.50\"",
                 &format!("address = \"{glasses}\""),
