@@ -16,11 +16,12 @@ fn ok_files() -> FileChecks {
     }
 }
 
-/// `src` as `dir/dgui.toml`, with the two files every config references in place.
+/// `src` as `dir/dgui.toml`, with the two files every config references in place and the
+/// site's values after it.
 fn load(dir: &Scratch, src: &str) -> Result<config::Loaded, Vec<Diagnostic>> {
     dir.write("camera/tobii-g2-1080p.toml", "fx = 1\n");
     dir.write("layouts/default.toml", "x\n");
-    let file = dir.write("dgui.toml", src);
+    let file = dir.write("dgui.toml", &format!("{src}{SITE_TOML}"));
     config::load_with(&file, &ok_files()).map_err(|e| e.errors)
 }
 

@@ -22,7 +22,7 @@ fn load(dir: &Scratch, extra: &str) -> (Result<config::Loaded, config::ConfigErr
     let src = format!(
         "[camera]\ncalibration = \"cal.toml\"\n[interface]\nlayout = \"layout.csv\"\n{extra}"
     );
-    let file = dir.write("dgui.toml", &src);
+    let file = dir.write("dgui.toml", &format!("{src}{SITE_TOML}"));
     (config::load_with(&file, &ok_files()), src)
 }
 

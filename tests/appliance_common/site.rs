@@ -34,3 +34,7 @@ pub fn with_site_values(shipped: &str, robot: &str) -> String {
     }
     text
 }
+
+/// The same values as tables, for tests that build a dgui.toml from fragments: appended
+/// after the fragment, so its line numbers stay where the test counted them.
+pub const SITE_TOML: &str = "\n[robot]\naddress = \"172.16.0.2\"\n[cage]\nmin = [0.30, -0.15, 0.03]\nmax = [0.70, 0.15, 0.23]\n";
