@@ -2,7 +2,8 @@
 //! from the layers before it (checked by `tools/layers.py` in `./run.sh test`):
 //!
 //! 1. `dgui_rt` (the deterministic core) and `dgui_wire` (wire formats), separate crates;
-//! 2. [`interface`]: layouts, buttons, camera models, user profiles; [`sys`]: the OS
+//! 2. [`interface`] (the crate `dgui-interface`, re-exported): layouts, buttons, camera
+//!    models, user profiles; [`sys`]: the OS
 //!    facilities every layer shares (the child-process registry);
 //! 3. drivers, each owning its config section: [`robot`], [`gaze`], [`vision`],
 //!    [`render`], [`confirm`], [`feedback`];

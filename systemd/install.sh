@@ -128,7 +128,7 @@ if [ "$dry" = 0 ]; then
         note "configuration OK"
     else
         note "the service will refuse to start until the errors above are fixed"
-        note "(each pair of glasses needs its calibration in $etc_dir/camera, the printed layout in $etc_dir/interface)"
+        note "(write this site's [robot] address and [cage] min/max; each pair of glasses needs its calibration in $etc_dir/camera, the printed layout in $etc_dir/interface)"
     fi
 fi
 note "caregivers using 'dgui ctl' need the group: usermod -aG dgui USER"
