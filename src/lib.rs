@@ -3,8 +3,8 @@
 //!
 //! 1. `dgui_rt` (the deterministic core) and `dgui_wire` (wire formats), separate crates;
 //! 2. [`interface`] (the crate `dgui-interface`, re-exported): layouts, buttons, camera
-//!    models, user profiles; [`sys`]: the OS
-//!    facilities every layer shares (the child-process registry);
+//!    models, user profiles; [`sys`]: the OS facilities every layer shares (the
+//!    child-process registry);
 //! 3. drivers, each owning its config section: [`robot`], [`gaze`], [`vision`],
 //!    [`render`], [`confirm`], [`feedback`];
 //! 4. [`config`]: the whole `dgui.toml`, validated before anything moves;
