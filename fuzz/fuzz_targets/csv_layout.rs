@@ -31,7 +31,9 @@ fuzz_target!(|data: &[u8]| {
             assert!((1..=MAX_BUTTONS).contains(&iface.buttons.len()));
             for b in &iface.buttons {
                 let z = &b.zone;
-                assert!([z.x0, z.y0, z.x1, z.y1, b.size_m].iter().all(|v| v.is_finite()));
+                assert!([z.x0, z.y0, z.x1, z.y1, b.size_m]
+                    .iter()
+                    .all(|v| v.is_finite()));
                 assert!(b.size_m > 0.0, "{}: size {}", b.id, b.size_m);
                 for p in &b.parents {
                     let t = &p.marker_t_button;
