@@ -80,6 +80,12 @@ fn gaze_from_another_port_on_the_glasses_ip_is_never_delivered() {
     assert!(real >= 150, "real gaze stopped: {c:?}");
     assert!(sent >= 100, "the spoofer sent {sent}");
     assert_eq!(spoofed, 0, "spoofed samples delivered; counters {c:?}");
+    // Seen and counted, not silently lost: the caregiver's `ctl status` shows the attack.
+    assert!(
+        c.foreign_datagrams * 2 >= sent,
+        "{sent} spoofed datagrams sent, {} counted as foreign",
+        c.foreign_datagrams
+    );
     drop(client);
     sim.shutdown();
 }

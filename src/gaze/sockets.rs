@@ -2,12 +2,14 @@
 //! each sending its keep-alive on schedule, supervising its own link, and passing what
 //! it receives on to the caller's thread.
 //!
-//! Both sockets are bound to the one local address that routes to the glasses and
-//! connected to the glasses' own endpoint (IP and port 49152), so the kernel drops every
-//! other sender's datagrams: a local process that learned the device clock once drove
-//! the arm with spoofed gaze (issue 18). The source is checked again anyway and anything
-//! foreign counted. A link is up only on data that parses (gaze/sync JSON, TS packets),
-//! never on any datagram at all.
+//! Both sockets are bound to the one local address that routes to the glasses (never
+//! 0.0.0.0) and accept a datagram only from the glasses' own endpoint (IP and port 49152):
+//! a local process that learned the device clock once drove the arm with spoofed gaze
+//! (issue 18). The sockets are deliberately not `connect`ed: a connected socket would
+//! have the kernel drop a spoofer's datagrams unseen, and the caregiver could not tell an
+//! attack (or a second tracker on the network) from silence. Here every foreign datagram
+//! is read, counted and dropped. A link is up only on data that parses (gaze/sync JSON,
+//! TS packets), never on any datagram at all.
 
 use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -32,8 +34,8 @@ pub(crate) struct LinkParams {
 }
 
 /// A UDP socket on the local address `bind` (or, if unspecified, the one the kernel
-/// routes to `device` from), connected to `device`.
-pub(crate) fn open_connected(bind: IpAddr, device: SocketAddr) -> std::io::Result<UdpSocket> {
+/// routes to `device` from); its loops send only to `device` and accept only from it.
+pub(crate) fn open_bound(bind: IpAddr, device: SocketAddr) -> std::io::Result<UdpSocket> {
     let local = if bind.is_unspecified() {
         let any: IpAddr = match device {
             SocketAddr::V4(_) => Ipv4Addr::UNSPECIFIED.into(),
@@ -46,9 +48,7 @@ pub(crate) fn open_connected(bind: IpAddr, device: SocketAddr) -> std::io::Resul
     } else {
         bind
     };
-    let sock = UdpSocket::bind((local, 0))?;
-    sock.connect(device)?;
-    Ok(sock)
+    UdpSocket::bind((local, 0))
 }
 
 const RECV_SLICE: std::time::Duration = std::time::Duration::from_millis(50);
@@ -70,7 +70,7 @@ pub(crate) fn data_loop(
         let now = monotonic_now();
         let p = link.poll(now);
         if p.send_keepalive {
-            let ok = sock.send(ka.as_bytes()).is_ok();
+            let ok = sock.send_to(ka.as_bytes(), lp.device).is_ok();
             let mut c = counters.lock().unwrap_or_else(|e| e.into_inner());
             c.keepalives_data += u64::from(ok);
             c.gaze_link_downs = link.downs;
@@ -125,7 +125,6 @@ pub(crate) fn data_loop(
                     std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
                 ) => {}
             Err(_) => {
-                // ICMP port unreachable while the glasses are away surfaces here.
                 counters
                     .lock()
                     .unwrap_or_else(|e| e.into_inner())
@@ -158,7 +157,7 @@ pub(crate) fn video_loop(
         let now = monotonic_now();
         let p = link.poll(now);
         if p.send_keepalive {
-            let ok = sock.send(ka.as_bytes()).is_ok();
+            let ok = sock.send_to(ka.as_bytes(), lp.device).is_ok();
             counters
                 .lock()
                 .unwrap_or_else(|e| e.into_inner())

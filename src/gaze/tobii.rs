@@ -20,7 +20,7 @@ use super::clock::monotonic_now;
 use super::decoder::H264Decoder;
 use super::live_core::{Internal, LiveCore};
 use super::record::Recorder;
-use super::sockets::{data_loop, open_connected, video_loop, LinkParams};
+use super::sockets::{data_loop, open_bound, video_loop, LinkParams};
 use super::{
     new_key, GazeCounters, GazeSource, Next, SourceStatus, TOBII_DEFAULT_ADDRESS, TOBII_PORT,
     TOBII_RTSP_PORT,
@@ -114,7 +114,7 @@ impl TobiiGlasses {
             None => None,
         };
         let mut threads = Vec::new();
-        let data_sock = open_connected(cfg.bind, device).context("opening the gaze data socket")?;
+        let data_sock = open_bound(cfg.bind, device).context("opening the gaze data socket")?;
         let data_addr = data_sock.local_addr()?;
         let link = LinkParams {
             device,
@@ -134,7 +134,7 @@ impl TobiiGlasses {
         match cfg.video {
             VideoTransport::None => {}
             VideoTransport::Mpegts => {
-                let sock = open_connected(cfg.bind, device).context("opening the video socket")?;
+                let sock = open_bound(cfg.bind, device).context("opening the video socket")?;
                 let ftx = tx.clone();
                 let decoder =
                     H264Decoder::spawn(cfg.width, cfg.height, cfg.decoder_queue, move |f| {
