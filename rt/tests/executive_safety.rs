@@ -37,6 +37,16 @@ fn segments() -> impl Strategy<Value = Vec<([f64; 3], u32, bool)>> {
 fn drive(
     p: &mut Plant,
     segs: &[([f64; 3], u32, bool)],
+    check: impl FnMut(&Plant, &dgui_rt::executive::TickOutput),
+) {
+    drive_with_force(p, segs, |_| {}, check)
+}
+
+/// `drive`, with `before` setting up each robot millisecond (the contact force) first.
+fn drive_with_force(
+    p: &mut Plant,
+    segs: &[([f64; 3], u32, bool)],
+    mut before: impl FnMut(&mut Plant),
     mut check: impl FnMut(&Plant, &dgui_rt::executive::TickOutput),
 ) {
     for (v, ms, stall) in segs {
@@ -44,9 +54,73 @@ fn drive(
             if !stall && k % 20 == 0 {
                 p.intent(*v, Action::None);
             }
+            before(p);
             let out = p.tick();
             check(p, &out);
         }
+    }
+}
+
+/// A contact pulse: where in the session it starts (a fraction of the session's length),
+/// how many ms it lasts, its size (N) and its direction. Sizes stay half a newton clear of
+/// the 30 N threshold on either side, so which pulses must trip is never a rounding call.
+type Pulse = (f64, u32, f64, [f64; 3]);
+
+fn force_pulses() -> impl Strategy<Value = Vec<Pulse>> {
+    proptest::collection::vec(
+        (
+            0.0f64..1.0,
+            1u32..40,
+            prop_oneof![0.0f64..29.5, 30.5f64..120.0],
+            proptest::array::uniform3(-1.0f64..1.0),
+        ),
+        0..6,
+    )
+}
+
+/// The contact force at each robot millisecond of a session, from its pulses (the first
+/// pulse covering a millisecond wins).
+struct ForceProfile {
+    f: Vec<[f64; 6]>,
+}
+
+impl ForceProfile {
+    fn new(pulses: &[Pulse], total_ms: u32) -> Self {
+        let mut f = vec![[0.0; 6]; total_ms as usize];
+        for (t, slot) in f.iter_mut().enumerate() {
+            let t = t as u32;
+            let hit = pulses.iter().find(|(at, len, _, _)| {
+                let start = (at * total_ms as f64) as u32;
+                t >= start && t < start + len
+            });
+            if let Some((_, _, size, dir)) = hit {
+                let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+                // A direction too short to normalise pushes straight up.
+                let d = if n < 1e-3 {
+                    [0.0, 0.0, 1.0]
+                } else {
+                    dir.map(|x| x / n)
+                };
+                *slot = [d[0] * size, d[1] * size, d[2] * size, 0.0, 0.0, 0.0];
+            }
+        }
+        ForceProfile { f }
+    }
+    fn at(&self, t: u32) -> [f64; 6] {
+        self.f.get(t as usize).copied().unwrap_or([0.0; 6])
+    }
+    /// The longest run of consecutive milliseconds with the force over `n` newtons.
+    fn longest_run_over(&self, n: f64) -> u32 {
+        let (mut best, mut run) = (0, 0);
+        for f in &self.f {
+            run = if (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt() > n {
+                run + 1
+            } else {
+                0
+            };
+            best = best.max(run);
+        }
+        best
     }
 }
 
@@ -78,15 +152,19 @@ proptest! {
     }
 
     /// Requirement §2/§6: every command is within the Panda's rate limits (no discontinuity
-    /// reflex), whatever the user does, including e-stops and stalls.
+    /// reflex), whatever the user does, including e-stops and stalls. The contact force
+    /// drives the executive too: pulses above and below the 30 N threshold, so the
+    /// e-stop's deceleration from whatever speed the arm had is checked like any motion.
     #[test]
-    fn commands_always_within_rate_limits(segs in segments(), force_at in proptest::option::of(0u32..2000)) {
+    fn commands_always_within_rate_limits(segs in segments(), pulses in force_pulses()) {
         let mut p = Plant::ready();
         p.arm();
         let lim = p.exec.config().joints;
+        let samples = p.exec.config().force.samples as u32;
+        let total: u32 = segs.iter().map(|s| s.1).sum();
+        let profile = ForceProfile::new(&pulses, total);
         let (mut v0, mut a0) = ([0.0; 7], [0.0; 7]);
-        let mut n = 0u32;
-        drive(&mut p, &segs, |_, out| {
+        let mut check = |out: &dgui_rt::executive::TickOutput| {
             for i in 0..7 {
                 let a = (out.dq_c[i] - v0[i]) / 0.001;
                 let j = (a - a0[i]) / 0.001;
@@ -95,9 +173,25 @@ proptest! {
                 a0[i] = a;
             }
             v0 = out.dq_c;
-            n += 1;
-        });
-        let _ = force_at;
+        };
+        let mut t = 0u32;
+        drive_with_force(&mut p, &segs, |p| {
+            p.f_ext = profile.at(t);
+            t += 1;
+        }, |_, out| check(out));
+        // After the user's last segment the stop (of either kind) runs to its end.
+        p.f_ext = [0.0; 6];
+        for _ in 0..1500 {
+            check(&p.tick());
+        }
+        // The force input reached the executive: it latched exactly when a pulse stayed
+        // over the threshold for the filter's samples, and then stopped the arm.
+        let tripped = profile.longest_run_over(30.0) >= samples;
+        prop_assert_eq!(
+            p.exec.mode() == Mode::EStop(EStopReason::Force), tripped,
+            "mode {:?}, longest run over 30 N {} ms", p.exec.mode(), profile.longest_run_over(30.0)
+        );
+        prop_assert!(p.tick().at_rest);
     }
 
     /// Requirement §4.1: any force above 30 N sustained past the filter delay (2 ms) latches
