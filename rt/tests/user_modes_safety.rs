@@ -30,6 +30,12 @@ fn point_in_cage() -> impl Strategy<Value = [f64; 3]> {
     (0.305f64..0.695, -0.145f64..0.145, 0.025f64..0.215).prop_map(|(x, y, z)| [x, y, z])
 }
 
+/// A point 1 cm inside the planning cage's walls, where a move is never refused for
+/// touching one.
+fn point_well_inside_cage() -> impl Strategy<Value = [f64; 3]> {
+    (0.315f64..0.685, -0.135f64..0.135, 0.035f64..0.205).prop_map(|(x, y, z)| [x, y, z])
+}
+
 fn settings(home: [f64; 3], boost: bool, fast: f64) -> Settings {
     Settings {
         home: Some(home),
@@ -153,16 +159,26 @@ proptest! {
 
     /// Requirement: an autonomous move (home, a macro step) stops on its own when nobody
     /// supervises it (gaze lost, input stale), when the user looks at a motion button, on
-    /// stop and on pause — and does not start again by itself.
+    /// stop and on pause — and does not start again by itself. The interruption comes
+    /// while the move is still on its way (at most 60 % of its nominal travel time), so
+    /// arriving can never pass for stopping: the move must end for the reason given, short
+    /// of its target.
     #[test]
     fn autonomous_moves_stop_when_unsupervised_interrupted_or_paused(
-        target in point_in_cage(), after in 50u32..3000, how in 0u8..5,
+        target in point_well_inside_cage(), frac in 0.1f64..0.6, how in 0u8..5,
     ) {
         let mut p = Plant::ready();
         p.arm();
         watch(&mut p, 100, |_, _| {});
+        let start = p.tcp();
+        let far = dist(start, target);
+        prop_assume!(far >= 0.03, "a target this close leaves no time to interrupt");
+        let travel_ms = far / Settings::DEFAULT.auto_speed * 1000.0;
+        let after = (frac * travel_ms) as u32;
         p.exec.on_action(Action::MoveTo(um_from_m(target)));
-        watch(&mut p, after, check_caps);
+        let mut before = AutoStatus::Idle;
+        watch(&mut p, after, |p, out| { check_caps(p, out); before = out.auto; });
+        prop_assert_eq!(before, AutoStatus::Running, "the move must still be running when interrupted");
         let expect = match how {
             0 => AutoStatus::Unsupervised, // the intent stream stops (stale)
             1 => {
@@ -184,9 +200,12 @@ proptest! {
             last = out.auto;
             if out.at_rest && rest_at.is_none() { rest_at = Some(k); }
         }
-        // Already there before the interruption: it arrived, which is fine too.
-        prop_assert!(last == expect || last == AutoStatus::Arrived, "{last:?}, expected {expect:?}");
+        prop_assert_eq!(last, expect);
         prop_assert!(rest_at.is_some(), "still moving 500 ms later");
+        // At 5 cm/s, 100 ms of staleness and the stop ramp cover under 1 cm; at least 40 %
+        // of the way (≥ 12 mm) was still ahead.
+        let left = dist(p.tcp(), target);
+        prop_assert!(left > 0.001, "reached the target ({left} m left): it did not stop");
         // Input comes back neutral (or stays paused): nothing moves by itself.
         let q = p.q;
         watch(&mut p, 1000, |_, out| assert_eq!(out.dq_c, [0.0; 7]));
