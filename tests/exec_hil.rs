@@ -11,6 +11,7 @@ use dgui::exec::fci_link::FciLink;
 use dgui::robot::fci_client::ConnectOptions;
 use dgui::sim::panda::{SimConfig, SimPanda};
 use dgui_rt::executive::{ExecConfig, Executive, GripperRequest};
+use dgui_rt::fci::FrankaError;
 use dgui_rt::health::Health;
 use dgui_rt::intent::{Action, Intent};
 use dgui_rt::mode::{EStopReason, Mode};
@@ -33,13 +34,18 @@ struct Rig {
 
 impl Rig {
     fn new(n: u8, cfg: ExecConfig) -> Rig {
+        Self::with_sim(n, cfg, |_| {})
+    }
+    /// `new`, with the simulated world changed first (a table at another height).
+    fn with_sim(n: u8, cfg: ExecConfig, world: impl FnOnce(&mut SimConfig)) -> Rig {
         let ip = IpAddr::V4(Ipv4Addr::new(127, 0, 0, n));
-        let sim = SimPanda::spawn(SimConfig {
+        let mut sc = SimConfig {
             listen: ip,
             initial_q: START,
             ..SimConfig::default()
-        })
-        .expect("sim");
+        };
+        world(&mut sc);
+        let sim = SimPanda::spawn(sc).expect("sim");
         let (itx, irx) = channel::<Intent, 64>();
         let (atx, arx) = channel::<Action, 16>();
         let (stx, srx) = channel::<Settings, 4>();
@@ -189,44 +195,100 @@ fn arm_drive_pause_resume_against_the_simulated_panda() {
     );
 }
 
+/// The 30 N software stop is the first line; the robot's own collision reflex (35 N,
+/// `[robot.collision]`) is only the backstop. With the paper cage as shipped and a table
+/// inside it, pressing down at 2 cm/s must trip our force e-stop and stop the arm before
+/// the robot ever reflexes. (Why 2 cm/s: the simulated table is 10 kN/m under the two
+/// fingertips, so 30 → 35 N is 0.5 mm; the ideal plant peaks at 31.6 N from 2 cm/s,
+/// 34.9 N from 4 cm/s and 46.6 N from 8 cm/s, the user's full vertical speed, where the
+/// robot's reflex fires during our stop. 2 cm/s leaves room for this VM's late cycles.)
 #[test]
-fn pressing_into_the_table_latches_the_force_estop_and_stays_in_the_cage() {
-    let mut cfg = ExecConfig::paper();
-    // Let the arm reach the table: the cage floor goes below it for this test.
-    cfg.cage.min[2] = -0.05;
-    let mut r = Rig::new(101, cfg);
+fn pressing_into_the_table_trips_our_force_estop_before_the_robots_reflex_and_stays_in_the_cage() {
+    let cfg = ExecConfig::paper();
+    // The table 4 cm above the cage floor: the arm reaches it without leaving the cage.
+    let table_z = cfg.cage.min[2] + 0.04;
+    let mut r = Rig::with_sim(101, cfg, |c| c.table_z = table_z);
     r.actions.push(Action::Arm);
     r.wait(|r| r.health.mode() == Mode::Armed, 2000, "armed");
     r.stream([0.0; 3], 100);
+    // The robot's contact reflexes; a communication reflex is this VM missing 20 commands,
+    // not the contact: the test shows it and the recovery (re-arm), then goes on.
+    let contact = FrankaError::CartesianReflex.bit() | FrankaError::JointReflex.bit();
+    let no_contact_reflex = |r: &Rig| {
+        assert_eq!(
+            r.sim.world().link.last_reflex & contact,
+            0,
+            "the robot's own contact reflex fired; {}",
+            r.why()
+        )
+    };
+    let mut comm_reflexes = 0;
     let t = Instant::now();
-    while !matches!(r.health.mode(), Mode::EStop(_)) {
+    loop {
         assert!(
-            t.elapsed() < Duration::from_secs(10),
-            "never reached the table"
+            t.elapsed() < Duration::from_secs(30),
+            "never reached the table; {}",
+            r.why()
         );
-        r.stream([0.0, 0.0, -0.08], 20);
+        no_contact_reflex(&r);
+        match r.health.mode() {
+            Mode::EStop(EStopReason::CommReflex | EStopReason::LinkLoss) => {
+                comm_reflexes += 1;
+                eprintln!("communication stop on the way down: {}", r.why());
+                let t = Instant::now();
+                while r.health.mode() != Mode::Armed {
+                    assert!(
+                        t.elapsed() < Duration::from_secs(10),
+                        "no re-arm; {}",
+                        r.why()
+                    );
+                    r.actions.push(Action::Arm);
+                    r.stream([0.0; 3], 200);
+                }
+                r.stream([0.0; 3], 100);
+            }
+            Mode::EStop(_) => break,
+            _ => r.stream([0.0, 0.0, -0.02], 20),
+        }
     }
-    let m = r.health.mode();
-    assert!(
-        matches!(
-            m,
-            Mode::EStop(EStopReason::Force) | Mode::EStop(EStopReason::RobotReflex)
-        ),
-        "{m:?}"
+    assert_eq!(
+        r.health.mode(),
+        Mode::EStop(EStopReason::Force),
+        "our force e-stop, not a reflex; {}",
+        r.why()
     );
     std::thread::sleep(Duration::from_millis(500));
-    assert!(r.at_rest(), "stopped");
+    assert!(r.at_rest(), "stopped; {}", r.why());
+    no_contact_reflex(&r);
+    let w = r.sim.world();
+    assert_eq!(
+        w.errors & contact,
+        0,
+        "no contact reflex showing; {}",
+        r.why()
+    );
+    let f = w.external_wrench;
+    let force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+    assert!(
+        force > 30.0 && force < 35.0,
+        "stopped pressing on the table between our threshold and the robot's: {force} N"
+    );
+    eprintln!(
+        "stopped on the table at {force:.2} N after {comm_reflexes} communication stop(s); {}",
+        r.why()
+    );
     let p = r.tcp();
     assert!(
         cfg.cage.contains(&p, 0.0),
         "inside the cage after the stop: {p:?}"
     );
-    // The arm still presses on the table: the cause is not gone, so no reset.
+    // Within the hold-off the reset is refused: the latch stays.
     r.actions.push(Action::ResetEStop);
     std::thread::sleep(Duration::from_millis(100));
-    assert!(
-        matches!(r.health.mode(), Mode::EStop(_)),
-        "reset refused while the force persists"
+    assert_eq!(
+        r.health.mode(),
+        Mode::EStop(EStopReason::Force),
+        "reset refused within the hold-off"
     );
 }
 
