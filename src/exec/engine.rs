@@ -112,6 +112,10 @@ impl RtHandle for Handle {
                     .map_err(|_| anyhow::anyhow!("RT thread panicked"))?
             })
             .unwrap_or(Ok(()));
+        // The RT thread is gone (finished, failed or panicked): nothing reads its action
+        // queue, so the forwarder must leave too even if nobody asked for a stop — it
+        // waits for that flag, and joining it without would hang.
+        self.stop.store(true, Ordering::Release);
         if let Some(f) = self.forwarder.take() {
             let _ = f.join();
         }
