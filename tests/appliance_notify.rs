@@ -270,6 +270,12 @@ fn spawn_loopback(dir: &Scratch, sd: &FakeSystemd, no_rt: bool) -> Service {
                     return Err(std::io::Error::last_os_error());
                 }
                 libc::prctl(libc::PR_CAPBSET_DROP, CAP_SYS_NICE, 0, 0, 0);
+                // A thread already on SCHED_FIFO may stay on it without any right to it
+                // (sched(7)): the child starts on SCHED_OTHER whatever forked it.
+                let other = libc::sched_param { sched_priority: 0 };
+                if libc::sched_setscheduler(0, libc::SCHED_OTHER, &other) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
                 Ok(())
             });
         }

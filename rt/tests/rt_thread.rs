@@ -47,7 +47,7 @@ fn may_have_fifo(prio: i32) -> bool {
 }
 
 /// What the loop thread saw: the grant, the kernel's policy and priority for it after
-/// set-up, the loop's statistics and the final joint positions.
+/// set-up, the loop's statistics.
 type Ran = (RtGrant, (i32, i32), dgui_rt::runner::LoopStats);
 
 /// Runs the loop on its own thread with `settings`, arms it, drives it a little, stops it.
@@ -68,7 +68,7 @@ fn run_loop(settings: RtSettings) -> (Ran, Arc<Health>) {
         let mut link = LoopbackLink::new(start_in_cage());
         let mut exec = Executive::new(ExecConfig::paper());
         let stats = run(&mut link, &mut exec, &mut io, &s2);
-        (grant, sched, stats)
+        ((grant, sched, stats), link.robot.dq)
     });
     // Wait for the loop to beat, bounded.
     for _ in 0..2500 {
@@ -100,10 +100,12 @@ fn run_loop(settings: RtSettings) -> (Ran, Arc<Health>) {
     }
     assert_eq!(health.mode(), Mode::Armed);
     assert!(moved, "intents reached the executive and produced motion");
+    // Asked to stop while moving: the loop leaves only once the arm is at rest.
     stop.store(true, Ordering::Relaxed);
-    let ran = t.join().unwrap();
+    let (ran, dq) = t.join().unwrap();
     assert!(health.stopped.load(Ordering::Acquire));
     assert!(ran.2.ticks > 10);
+    assert_eq!(dq, [0.0; 7], "the robot was left moving");
     (ran, health)
 }
 
@@ -152,8 +154,12 @@ fn fifo_refused_is_reported_and_the_loop_runs_on_sched_other() {
             println!("CHILD-SKIP: still allowed SCHED_FIFO (CAP_SYS_NICE could not be dropped)");
             return;
         }
+        let inherited = current_sched();
         let ((grant, (policy, _), _), _) = run_loop(s);
-        assert!(!grant.fifo, "granted FIFO without the right to it");
+        assert!(
+            !grant.fifo,
+            "granted FIFO without the right to it (this thread's policy, priority: {inherited:?})"
+        );
         assert_eq!(grant.fifo_errno, libc::EPERM);
         assert_eq!(policy, libc::SCHED_OTHER, "the loop ran on SCHED_OTHER");
         println!(
@@ -184,6 +190,12 @@ fn fifo_refused_is_reported_and_the_loop_runs_on_sched_other() {
                 return Err(std::io::Error::last_os_error());
             }
             libc::prctl(libc::PR_CAPBSET_DROP, CAP_SYS_NICE, 0, 0, 0);
+            // A thread already on SCHED_FIFO may stay on it without any right to it
+            // (sched(7)): the child starts on SCHED_OTHER whatever forked it.
+            let other = libc::sched_param { sched_priority: 0 };
+            if libc::sched_setscheduler(0, libc::SCHED_OTHER, &other) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
             Ok(())
         });
     }
