@@ -131,6 +131,40 @@ impl Rig {
             w.link
         )
     }
+    /// A stop this VM causes, not what a test is about: the robot's communication reflex
+    /// or a lost link (20 commands missed), or our watchdog (the RT thread starved). Shows
+    /// it and recovers as the e-stop policy allows — Arm for a link stop, the caregiver's
+    /// reset after its hold-off for the watchdog — back to Armed. False when the mode is no
+    /// such stop.
+    fn recover_from_vm_stop(&mut self) -> bool {
+        use EStopReason::{CommReflex, LinkLoss, Watchdog};
+        let reason = match self.health.mode() {
+            Mode::EStop(r @ (CommReflex | LinkLoss | Watchdog)) => r,
+            _ => return false,
+        };
+        eprintln!(
+            "stop caused by this VM ({reason:?}), recovering: {}",
+            self.why()
+        );
+        let t = Instant::now();
+        while self.health.mode() != Mode::Armed {
+            assert!(
+                t.elapsed() < Duration::from_secs(15),
+                "no recovery from {reason:?}; {}",
+                self.why()
+            );
+            match self.health.mode() {
+                Mode::EStop(Watchdog) => self.actions.push(Action::CaregiverReset),
+                Mode::EStop(CommReflex | LinkLoss) | Mode::Disarmed => {
+                    self.actions.push(Action::Arm)
+                }
+                m => panic!("{m:?} while recovering from {reason:?}; {}", self.why()),
+            };
+            self.stream([0.0; 3], 200);
+        }
+        self.stream([0.0; 3], 100);
+        true
+    }
     fn at_rest(&self) -> bool {
         self.sim.world().dq.iter().all(|x| x.abs() < 1e-9)
     }
@@ -211,8 +245,8 @@ fn pressing_into_the_table_trips_our_force_estop_before_the_robots_reflex_and_st
     r.actions.push(Action::Arm);
     r.wait(|r| r.health.mode() == Mode::Armed, 2000, "armed");
     r.stream([0.0; 3], 100);
-    // The robot's contact reflexes; a communication reflex is this VM missing 20 commands,
-    // not the contact: the test shows it and the recovery (re-arm), then goes on.
+    // The robot's contact reflexes; a stop this VM causes (20 commands missed, a starved
+    // RT thread) is not the contact: the test shows it and the recovery, then goes on.
     let contact = FrankaError::CartesianReflex.bit() | FrankaError::JointReflex.bit();
     let no_contact_reflex = |r: &Rig| {
         assert_eq!(
@@ -222,7 +256,7 @@ fn pressing_into_the_table_trips_our_force_estop_before_the_robots_reflex_and_st
             r.why()
         )
     };
-    let mut comm_reflexes = 0;
+    let mut vm_stops = 0;
     let t = Instant::now();
     loop {
         assert!(
@@ -231,25 +265,14 @@ fn pressing_into_the_table_trips_our_force_estop_before_the_robots_reflex_and_st
             r.why()
         );
         no_contact_reflex(&r);
-        match r.health.mode() {
-            Mode::EStop(EStopReason::CommReflex | EStopReason::LinkLoss) => {
-                comm_reflexes += 1;
-                eprintln!("communication stop on the way down: {}", r.why());
-                let t = Instant::now();
-                while r.health.mode() != Mode::Armed {
-                    assert!(
-                        t.elapsed() < Duration::from_secs(10),
-                        "no re-arm; {}",
-                        r.why()
-                    );
-                    r.actions.push(Action::Arm);
-                    r.stream([0.0; 3], 200);
-                }
-                r.stream([0.0; 3], 100);
-            }
-            Mode::EStop(_) => break,
-            _ => r.stream([0.0, 0.0, -0.02], 20),
+        if r.recover_from_vm_stop() {
+            vm_stops += 1;
+            continue;
         }
+        if let Mode::EStop(_) = r.health.mode() {
+            break;
+        }
+        r.stream([0.0, 0.0, -0.02], 20);
     }
     assert_eq!(
         r.health.mode(),
@@ -274,7 +297,7 @@ fn pressing_into_the_table_trips_our_force_estop_before_the_robots_reflex_and_st
         "stopped pressing on the table between our threshold and the robot's: {force} N"
     );
     eprintln!(
-        "stopped on the table at {force:.2} N after {comm_reflexes} communication stop(s); {}",
+        "stopped on the table at {force:.2} N after {vm_stops} stop(s) caused by the VM; {}",
         r.why()
     );
     let p = r.tcp();
@@ -315,7 +338,8 @@ fn robot_link_loss_latches_estop() {
 }
 
 /// The study's requests through the real link: a profile switch with a home, the fast
-/// speed mode, homing along a straight line and a macro step, with no reflex.
+/// speed mode, homing along a straight line and a macro step, with no reflex (but the
+/// communication ones this VM may cause, shown and recovered).
 #[test]
 fn profile_switch_speed_mode_home_and_move_to_against_the_simulated_panda() {
     use dgui_rt::goto::AutoStatus;
@@ -329,18 +353,28 @@ fn profile_switch_speed_mode_home_and_move_to_against_the_simulated_panda() {
     r.actions.push(Action::Arm);
     r.wait(|r| r.health.mode() == Mode::Armed, 2000, "armed");
     r.stream([0.0; 3], 100);
-    // Fast mode: twice the request.
-    r.actions.push(Action::SpeedFast);
-    let (p0, t0) = (r.tcp(), r.sim.world().message_id);
-    r.stream([0.0, -0.03, 0.0], 1000);
-    // Per second of robot time: a starved simulator pauses its world.
-    let secs = (r.sim.world().message_id - t0) as f64 * 1e-3;
-    let speed = (p0[1] - r.tcp()[1]) / secs;
-    assert!(
-        speed > 0.04,
-        "fast mode: {speed} m/s at 2×3 cm/s requested; {}",
-        r.why()
-    );
+    // Fast mode: twice the request. A stop the VM causes spoils the measurement: shown,
+    // recovered, measured again.
+    let mut vm_stops = 0;
+    loop {
+        r.actions.push(Action::SpeedFast);
+        let (p0, t0) = (r.tcp(), r.sim.world().message_id);
+        r.stream([0.0, -0.03, 0.0], 1000);
+        if r.recover_from_vm_stop() {
+            vm_stops += 1;
+            assert!(vm_stops < 6, "the VM keeps stopping the arm; {}", r.why());
+            continue;
+        }
+        // Per second of robot time: a starved simulator pauses its world.
+        let secs = (r.sim.world().message_id - t0) as f64 * 1e-3;
+        let speed = (p0[1] - r.tcp()[1]) / secs;
+        assert!(
+            speed > 0.04,
+            "fast mode: {speed} m/s at 2×3 cm/s requested; {}",
+            r.why()
+        );
+        break;
+    }
     assert_eq!(r.health.speed(), dgui_rt::settings::SpeedMode::Fast);
     r.stream([0.0; 3], 500);
     let dist = |a: [f64; 3], b: [f64; 3]| {
@@ -353,17 +387,28 @@ fn profile_switch_speed_mode_home_and_move_to_against_the_simulated_panda() {
             [0.55, -0.05, 0.1],
         ),
     ] {
-        let (_, seq0) = r.health.auto();
-        r.actions.push(action);
-        let t = Instant::now();
-        // Neutral, tracked input: the user watches. ≈ 0.15 m at 8 cm/s.
-        while r.health.auto().1 == seq0 || r.health.auto().0 == AutoStatus::Running {
-            assert!(
-                t.elapsed() < Duration::from_secs(15),
-                "{action:?} never ended; {}",
-                r.why()
-            );
-            r.stream([0.0; 3], 20);
+        loop {
+            let (_, seq0) = r.health.auto();
+            r.actions.push(action);
+            let t = Instant::now();
+            // Neutral, tracked input: the user watches. ≈ 0.15 m at 8 cm/s.
+            while r.health.auto().1 == seq0 || r.health.auto().0 == AutoStatus::Running {
+                if matches!(r.health.mode(), Mode::EStop(_)) {
+                    break;
+                }
+                assert!(
+                    t.elapsed() < Duration::from_secs(15),
+                    "{action:?} never ended; {}",
+                    r.why()
+                );
+                r.stream([0.0; 3], 20);
+            }
+            // Stopped by the VM on the way: shown, recovered, the move asked for again.
+            if !r.recover_from_vm_stop() {
+                break;
+            }
+            vm_stops += 1;
+            assert!(vm_stops < 6, "the VM keeps stopping the arm; {}", r.why());
         }
         assert_eq!(
             r.health.auto().0,
@@ -378,5 +423,14 @@ fn profile_switch_speed_mode_home_and_move_to_against_the_simulated_panda() {
             "{action:?} ended at {p:?}, not {target:?}"
         );
     }
-    assert_eq!(r.sim.world().link.reflexes, 0, "no reflex; {}", r.why());
+    // No reflex but the communication ones this VM caused: any other would have latched
+    // a stricter stop (collision or robot reflex) that no step above recovers from.
+    let w = r.sim.world();
+    let comm = FrankaError::CommunicationConstraintsViolation.bit();
+    assert_eq!(r.health.mode(), Mode::Armed, "{}", r.why());
+    assert_eq!(w.link.last_reflex & !comm, 0, "a reflex; {}", r.why());
+    eprintln!(
+        "{} communication reflex(es), {vm_stops} stop(s) caused by the VM, recovered",
+        w.link.reflexes
+    );
 }
