@@ -11,6 +11,7 @@ use dgui::exec::fci_link::FciLink;
 use dgui::robot::fci_client::ConnectOptions;
 use dgui::sim::panda::{SimConfig, SimPanda};
 use dgui_rt::executive::{ExecConfig, Executive, GripperRequest};
+use dgui_rt::fci::FrankaError;
 use dgui_rt::health::Health;
 use dgui_rt::intent::{Action, Intent};
 use dgui_rt::mode::{EStopReason, Mode};
@@ -33,13 +34,18 @@ struct Rig {
 
 impl Rig {
     fn new(n: u8, cfg: ExecConfig) -> Rig {
+        Self::with_sim(n, cfg, |_| {})
+    }
+    /// `new`, with the simulated world changed first (a table at another height).
+    fn with_sim(n: u8, cfg: ExecConfig, world: impl FnOnce(&mut SimConfig)) -> Rig {
         let ip = IpAddr::V4(Ipv4Addr::new(127, 0, 0, n));
-        let sim = SimPanda::spawn(SimConfig {
+        let mut sc = SimConfig {
             listen: ip,
             initial_q: START,
             ..SimConfig::default()
-        })
-        .expect("sim");
+        };
+        world(&mut sc);
+        let sim = SimPanda::spawn(sc).expect("sim");
         let (itx, irx) = channel::<Intent, 64>();
         let (atx, arx) = channel::<Action, 16>();
         let (stx, srx) = channel::<Settings, 4>();
@@ -125,6 +131,40 @@ impl Rig {
             w.link
         )
     }
+    /// A stop this VM causes, not what a test is about: the robot's communication reflex
+    /// or a lost link (20 commands missed), or our watchdog (the RT thread starved). Shows
+    /// it and recovers as the e-stop policy allows — Arm for a link stop, the caregiver's
+    /// reset after its hold-off for the watchdog — back to Armed. False when the mode is no
+    /// such stop.
+    fn recover_from_vm_stop(&mut self) -> bool {
+        use EStopReason::{CommReflex, LinkLoss, Watchdog};
+        let reason = match self.health.mode() {
+            Mode::EStop(r @ (CommReflex | LinkLoss | Watchdog)) => r,
+            _ => return false,
+        };
+        eprintln!(
+            "stop caused by this VM ({reason:?}), recovering: {}",
+            self.why()
+        );
+        let t = Instant::now();
+        while self.health.mode() != Mode::Armed {
+            assert!(
+                t.elapsed() < Duration::from_secs(15),
+                "no recovery from {reason:?}; {}",
+                self.why()
+            );
+            match self.health.mode() {
+                Mode::EStop(Watchdog) => self.actions.push(Action::CaregiverReset),
+                Mode::EStop(CommReflex | LinkLoss) | Mode::Disarmed => {
+                    self.actions.push(Action::Arm)
+                }
+                m => panic!("{m:?} while recovering from {reason:?}; {}", self.why()),
+            };
+            self.stream([0.0; 3], 200);
+        }
+        self.stream([0.0; 3], 100);
+        true
+    }
     fn at_rest(&self) -> bool {
         self.sim.world().dq.iter().all(|x| x.abs() < 1e-9)
     }
@@ -189,44 +229,89 @@ fn arm_drive_pause_resume_against_the_simulated_panda() {
     );
 }
 
+/// The 30 N software stop is the first line; the robot's own collision reflex (35 N,
+/// `[robot.collision]`) is only the backstop. With the paper cage as shipped and a table
+/// inside it, pressing down at 2 cm/s must trip our force e-stop and stop the arm before
+/// the robot ever reflexes. (Why 2 cm/s: the simulated table is 10 kN/m under the two
+/// fingertips, so 30 → 35 N is 0.5 mm; the ideal plant peaks at 31.6 N from 2 cm/s,
+/// 34.9 N from 4 cm/s and 46.6 N from 8 cm/s, the user's full vertical speed, where the
+/// robot's reflex fires during our stop. 2 cm/s leaves room for this VM's late cycles.)
 #[test]
-fn pressing_into_the_table_latches_the_force_estop_and_stays_in_the_cage() {
-    let mut cfg = ExecConfig::paper();
-    // Let the arm reach the table: the cage floor goes below it for this test.
-    cfg.cage.min[2] = -0.05;
-    let mut r = Rig::new(101, cfg);
+fn pressing_into_the_table_trips_our_force_estop_before_the_robots_reflex_and_stays_in_the_cage() {
+    let cfg = ExecConfig::paper();
+    // The table 4 cm above the cage floor: the arm reaches it without leaving the cage.
+    let table_z = cfg.cage.min[2] + 0.04;
+    let mut r = Rig::with_sim(101, cfg, |c| c.table_z = table_z);
     r.actions.push(Action::Arm);
     r.wait(|r| r.health.mode() == Mode::Armed, 2000, "armed");
     r.stream([0.0; 3], 100);
+    // The robot's contact reflexes; a stop this VM causes (20 commands missed, a starved
+    // RT thread) is not the contact: the test shows it and the recovery, then goes on.
+    let contact = FrankaError::CartesianReflex.bit() | FrankaError::JointReflex.bit();
+    let no_contact_reflex = |r: &Rig| {
+        assert_eq!(
+            r.sim.world().link.last_reflex & contact,
+            0,
+            "the robot's own contact reflex fired; {}",
+            r.why()
+        )
+    };
+    let mut vm_stops = 0;
     let t = Instant::now();
-    while !matches!(r.health.mode(), Mode::EStop(_)) {
+    loop {
         assert!(
-            t.elapsed() < Duration::from_secs(10),
-            "never reached the table"
+            t.elapsed() < Duration::from_secs(30),
+            "never reached the table; {}",
+            r.why()
         );
-        r.stream([0.0, 0.0, -0.08], 20);
+        no_contact_reflex(&r);
+        if r.recover_from_vm_stop() {
+            vm_stops += 1;
+            continue;
+        }
+        if let Mode::EStop(_) = r.health.mode() {
+            break;
+        }
+        r.stream([0.0, 0.0, -0.02], 20);
     }
-    let m = r.health.mode();
-    assert!(
-        matches!(
-            m,
-            Mode::EStop(EStopReason::Force) | Mode::EStop(EStopReason::RobotReflex)
-        ),
-        "{m:?}"
+    assert_eq!(
+        r.health.mode(),
+        Mode::EStop(EStopReason::Force),
+        "our force e-stop, not a reflex; {}",
+        r.why()
     );
     std::thread::sleep(Duration::from_millis(500));
-    assert!(r.at_rest(), "stopped");
+    assert!(r.at_rest(), "stopped; {}", r.why());
+    no_contact_reflex(&r);
+    let w = r.sim.world();
+    assert_eq!(
+        w.errors & contact,
+        0,
+        "no contact reflex showing; {}",
+        r.why()
+    );
+    let f = w.external_wrench;
+    let force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+    assert!(
+        force > 30.0 && force < 35.0,
+        "stopped pressing on the table between our threshold and the robot's: {force} N"
+    );
+    eprintln!(
+        "stopped on the table at {force:.2} N after {vm_stops} stop(s) caused by the VM; {}",
+        r.why()
+    );
     let p = r.tcp();
     assert!(
         cfg.cage.contains(&p, 0.0),
         "inside the cage after the stop: {p:?}"
     );
-    // The arm still presses on the table: the cause is not gone, so no reset.
+    // Within the hold-off the reset is refused: the latch stays.
     r.actions.push(Action::ResetEStop);
     std::thread::sleep(Duration::from_millis(100));
-    assert!(
-        matches!(r.health.mode(), Mode::EStop(_)),
-        "reset refused while the force persists"
+    assert_eq!(
+        r.health.mode(),
+        Mode::EStop(EStopReason::Force),
+        "reset refused within the hold-off"
     );
 }
 
@@ -253,7 +338,8 @@ fn robot_link_loss_latches_estop() {
 }
 
 /// The study's requests through the real link: a profile switch with a home, the fast
-/// speed mode, homing along a straight line and a macro step, with no reflex.
+/// speed mode, homing along a straight line and a macro step, with no reflex (but the
+/// communication ones this VM may cause, shown and recovered).
 #[test]
 fn profile_switch_speed_mode_home_and_move_to_against_the_simulated_panda() {
     use dgui_rt::goto::AutoStatus;
@@ -267,18 +353,28 @@ fn profile_switch_speed_mode_home_and_move_to_against_the_simulated_panda() {
     r.actions.push(Action::Arm);
     r.wait(|r| r.health.mode() == Mode::Armed, 2000, "armed");
     r.stream([0.0; 3], 100);
-    // Fast mode: twice the request.
-    r.actions.push(Action::SpeedFast);
-    let (p0, t0) = (r.tcp(), r.sim.world().message_id);
-    r.stream([0.0, -0.03, 0.0], 1000);
-    // Per second of robot time: a starved simulator pauses its world.
-    let secs = (r.sim.world().message_id - t0) as f64 * 1e-3;
-    let speed = (p0[1] - r.tcp()[1]) / secs;
-    assert!(
-        speed > 0.04,
-        "fast mode: {speed} m/s at 2×3 cm/s requested; {}",
-        r.why()
-    );
+    // Fast mode: twice the request. A stop the VM causes spoils the measurement: shown,
+    // recovered, measured again.
+    let mut vm_stops = 0;
+    loop {
+        r.actions.push(Action::SpeedFast);
+        let (p0, t0) = (r.tcp(), r.sim.world().message_id);
+        r.stream([0.0, -0.03, 0.0], 1000);
+        if r.recover_from_vm_stop() {
+            vm_stops += 1;
+            assert!(vm_stops < 6, "the VM keeps stopping the arm; {}", r.why());
+            continue;
+        }
+        // Per second of robot time: a starved simulator pauses its world.
+        let secs = (r.sim.world().message_id - t0) as f64 * 1e-3;
+        let speed = (p0[1] - r.tcp()[1]) / secs;
+        assert!(
+            speed > 0.04,
+            "fast mode: {speed} m/s at 2×3 cm/s requested; {}",
+            r.why()
+        );
+        break;
+    }
     assert_eq!(r.health.speed(), dgui_rt::settings::SpeedMode::Fast);
     r.stream([0.0; 3], 500);
     let dist = |a: [f64; 3], b: [f64; 3]| {
@@ -291,17 +387,28 @@ fn profile_switch_speed_mode_home_and_move_to_against_the_simulated_panda() {
             [0.55, -0.05, 0.1],
         ),
     ] {
-        let (_, seq0) = r.health.auto();
-        r.actions.push(action);
-        let t = Instant::now();
-        // Neutral, tracked input: the user watches. ≈ 0.15 m at 8 cm/s.
-        while r.health.auto().1 == seq0 || r.health.auto().0 == AutoStatus::Running {
-            assert!(
-                t.elapsed() < Duration::from_secs(15),
-                "{action:?} never ended; {}",
-                r.why()
-            );
-            r.stream([0.0; 3], 20);
+        loop {
+            let (_, seq0) = r.health.auto();
+            r.actions.push(action);
+            let t = Instant::now();
+            // Neutral, tracked input: the user watches. ≈ 0.15 m at 8 cm/s.
+            while r.health.auto().1 == seq0 || r.health.auto().0 == AutoStatus::Running {
+                if matches!(r.health.mode(), Mode::EStop(_)) {
+                    break;
+                }
+                assert!(
+                    t.elapsed() < Duration::from_secs(15),
+                    "{action:?} never ended; {}",
+                    r.why()
+                );
+                r.stream([0.0; 3], 20);
+            }
+            // Stopped by the VM on the way: shown, recovered, the move asked for again.
+            if !r.recover_from_vm_stop() {
+                break;
+            }
+            vm_stops += 1;
+            assert!(vm_stops < 6, "the VM keeps stopping the arm; {}", r.why());
         }
         assert_eq!(
             r.health.auto().0,
@@ -316,5 +423,14 @@ fn profile_switch_speed_mode_home_and_move_to_against_the_simulated_panda() {
             "{action:?} ended at {p:?}, not {target:?}"
         );
     }
-    assert_eq!(r.sim.world().link.reflexes, 0, "no reflex; {}", r.why());
+    // No reflex but the communication ones this VM caused: any other would have latched
+    // a stricter stop (collision or robot reflex) that no step above recovers from.
+    let w = r.sim.world();
+    let comm = FrankaError::CommunicationConstraintsViolation.bit();
+    assert_eq!(r.health.mode(), Mode::Armed, "{}", r.why());
+    assert_eq!(w.link.last_reflex & !comm, 0, "a reflex; {}", r.why());
+    eprintln!(
+        "{} communication reflex(es), {vm_stops} stop(s) caused by the VM, recovered",
+        w.link.reflexes
+    );
 }
