@@ -101,6 +101,7 @@ impl Args {
             progress: !self.json,
             verbose: self.verbose && !self.json,
             progress_stderr: false,
+            fault: None,
         }
     }
 }

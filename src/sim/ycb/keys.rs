@@ -20,12 +20,14 @@ pub struct Keys {
     pub open: usize,
     pub arm: usize,
     pub pause: usize,
+    /// The e-stop reset, if the layout has one (the shipped card has none).
+    pub reset: Option<usize>,
 }
 
 impl Keys {
     pub fn from_interface(iface: &Interface) -> anyhow::Result<Keys> {
         let mut arrows = vec![];
-        let (mut close, mut open, mut arm, mut pause) = (None, None, None, None);
+        let (mut close, mut open, mut arm, mut pause, mut reset) = (None, None, None, None, None);
         for (i, b) in iface.buttons.iter().enumerate() {
             match b.action {
                 ButtonAction::Axis { axis, sign } => {
@@ -47,6 +49,7 @@ impl Keys {
                     Action::GripperOpen => open = Some(i),
                     Action::Arm => arm = Some(i),
                     Action::TogglePause | Action::Pause => pause = pause.or(Some(i)),
+                    Action::ResetEStop => reset = reset.or(Some(i)),
                     _ => {}
                 },
             }
@@ -59,6 +62,7 @@ impl Keys {
             open: need(open, "gripper open")?,
             arm: need(arm, "arm")?,
             pause: need(pause, "pause")?,
+            reset,
             arrows,
         };
         for k in 0..3 {

@@ -175,6 +175,8 @@ pub struct Policy {
     idle_glances: u32,
     /// Width when a press started (to see the gripper respond).
     width_at_press: f64,
+    /// After this press (a reset), press ARM next.
+    then_arm: bool,
     events: Vec<Event>,
     /// Print every change of what the user is doing (DGUI_YCB_TRACE=1).
     pub trace: bool,
@@ -211,6 +213,7 @@ impl Policy {
             last_glance: None,
             idle_glances: 0,
             width_at_press: 0.0,
+            then_arm: false,
             events: vec![Event::Step {
                 step: Step::Arm,
                 t: 0.0,
@@ -372,11 +375,15 @@ impl Policy {
                 started,
             } => {
                 if o.on == Target::Button(button) && t - o.since >= hold {
+                    if std::mem::take(&mut self.then_arm) {
+                        return self.press(self.keys.arm, self.deliberate_hold, t);
+                    }
                     self.sub = Sub::Await { since: t };
                     self.width_hist = None;
                     return Look::At(Target::Plate);
                 }
                 if t - started > hold + 5.0 {
+                    self.then_arm = false;
                     // Something keeps the eye off it (glances, blinks): start over.
                     self.sub = Sub::Await { since: t };
                     return Look::At(Target::Plate);
@@ -535,17 +542,23 @@ impl Policy {
         }
     }
 
-    /// Looking at arrows moves nothing: re-arm; if that did not help, toggle pause.
+    /// Looking at arrows moves nothing: re-arm; if that did not help and the card has a
+    /// RESET button, reset (then re-arm: a stop that Arm cannot clear, like a collision,
+    /// needs the reset first); if that did not help either, toggle pause (a user who
+    /// paused by a stray look). Without a RESET button: arm and pause in turn.
     fn stalled(&mut self, o: &Obs) -> Look {
         self.stalls += 1;
         self.events.push(Event::Rearm { t: o.t });
-        let (b, hold) = if self.stalls % 2 == 1 {
-            (self.keys.arm, self.deliberate_hold)
-        } else {
-            (self.keys.pause, self.discrete_hold)
-        };
+        let cycle = if self.keys.reset.is_some() { 3 } else { 2 };
         self.width_at_press = o.width;
-        self.press(b, hold, o.t)
+        match (self.stalls % cycle, self.keys.reset) {
+            (1, _) => self.press(self.keys.arm, self.deliberate_hold, o.t),
+            (2, Some(reset)) => {
+                self.then_arm = true;
+                self.press(reset, self.deliberate_hold, o.t)
+            }
+            _ => self.press(self.keys.pause, self.discrete_hold, o.t),
+        }
     }
 
     fn await_effect(&mut self, o: &Obs, since: f64) -> Look {

@@ -63,6 +63,24 @@ pub struct SessionOptions {
     pub verbose: bool,
     /// Progress goes to stderr instead of stdout.
     pub progress_stderr: bool,
+    /// A fault injected into the simulated world (virtual clock only).
+    pub fault: Option<Fault>,
+}
+
+/// Faults the virtual-clock session can inject, to reproduce a situation seen in the field
+/// deterministically.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub enum Fault {
+    /// As soon as block `block` (0-based) is held, the surface under it rises by `depth_m`
+    /// over `ramp_ms`, pressing the held block into it (the seed-7 fresh-clone failure
+    /// ended with the block 2 mm into the table: 4 corners × 5000 N/m × 2 mm = 40 N, over
+    /// the robot's 35 N collision threshold). The surface drops back once the block is off
+    /// it again.
+    PressIntoTable {
+        block: usize,
+        depth_m: f64,
+        ramp_ms: u64,
+    },
 }
 
 impl Default for SessionOptions {
@@ -81,6 +99,7 @@ impl Default for SessionOptions {
             progress: true,
             verbose: false,
             progress_stderr: false,
+            fault: None,
         }
     }
 }
@@ -209,6 +228,10 @@ pub fn run_session(o: &SessionOptions, wiring: Wiring) -> anyhow::Result<Session
         (1..=8).contains(&o.blocks),
         "--blocks must be 1..=8 (the stencil has 8 squares)"
     );
+    anyhow::ensure!(
+        o.fault.is_none(),
+        "fault injection needs the virtual clock (--clock virtual)"
+    );
     let dir = std::env::temp_dir().join(format!(
         "dgui-ycb-{}-{}-{}",
         std::process::id(),
@@ -232,7 +255,7 @@ fn run_in(
         o.robot,
         o.glasses,
         &cam,
-        &config_gen::default_layout_text(),
+        &config_gen::ycb_layout_text(),
     )?;
     let loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;

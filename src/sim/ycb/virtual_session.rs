@@ -53,7 +53,7 @@ use serde::Serialize;
 use super::camera::{CameraSetup, OverlayOpts, SceneCamera};
 use super::config_gen;
 use super::policy::Event;
-use super::session::{SessionOptions, SessionResult, Timeline};
+use super::session::{Fault, SessionOptions, SessionResult, Timeline};
 use super::table::{self, START_Q, TABLE_Z};
 use super::user::{SyntheticUser, UserSetup, UserShared};
 use super::virtual_gripper::VirtualGripper;
@@ -125,6 +125,68 @@ fn push_record(io: &mut RtIo, r: Record) {
     }
 }
 
+/// A [`Fault`] as it unfolds in the simulated world.
+struct InjectedFault {
+    fault: Fault,
+    phase: FaultPhase,
+}
+
+enum FaultPhase {
+    Armed,
+    Rising { base_z: f64, ms: u64 },
+    Raised { base_z: f64 },
+    Over,
+}
+
+impl InjectedFault {
+    fn new(fault: Fault) -> Self {
+        InjectedFault {
+            fault,
+            phase: FaultPhase::Armed,
+        }
+    }
+
+    /// Before each robot millisecond; says what it just did, if anything.
+    fn step(&mut self, robot: &mut LockstepPanda) -> Option<String> {
+        let Fault::PressIntoTable {
+            block,
+            depth_m,
+            ramp_ms,
+        } = self.fault;
+        let pressed = robot.core.wrench()[2] > 0.0;
+        let world = &mut robot.core.world;
+        match self.phase {
+            FaultPhase::Armed if world.held_block() == Some(block) => {
+                self.phase = FaultPhase::Rising {
+                    base_z: world.table_z,
+                    ms: 0,
+                };
+                Some(format!(
+                    "block {} pressed {:.1} mm into the table",
+                    block + 1,
+                    depth_m * 1e3
+                ))
+            }
+            FaultPhase::Rising { base_z, ms } => {
+                let ms = ms + 1;
+                world.table_z = base_z + depth_m * (ms as f64 / ramp_ms.max(1) as f64).min(1.0);
+                self.phase = if ms >= ramp_ms {
+                    FaultPhase::Raised { base_z }
+                } else {
+                    FaultPhase::Rising { base_z, ms }
+                };
+                None
+            }
+            FaultPhase::Raised { base_z } if !pressed => {
+                world.table_z = base_z;
+                self.phase = FaultPhase::Over;
+                Some("the block is off the table again: surface back".into())
+            }
+            _ => None,
+        }
+    }
+}
+
 /// Where `FciLink::restore` is after a failure.
 enum Restore {
     Waiting { until_ms: u64 },
@@ -161,7 +223,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
         o.robot,
         o.glasses,
         &cam,
-        &config_gen::default_layout_text(),
+        &config_gen::ycb_layout_text(),
     )?;
     let loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
@@ -275,6 +337,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
     let mut go = false;
     let timeout_ms = GO_MS + (o.timeout_s * 1000.0) as u64;
     let secs = |t0: u64, ms: u64| ms.saturating_sub(t0) as f64 * 1e-3;
+    let mut fault = o.fault.map(InjectedFault::new);
     let mut k: u64 = 0;
     loop {
         k += 1;
@@ -282,6 +345,11 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
         let elapsed_us = k * 1000;
 
         let c0 = std::time::Instant::now();
+        if let Some(f) = fault.as_mut() {
+            if let Some(msg) = f.step(&mut robot) {
+                say(o, &format!("  fault: {msg} at {:.1} s", secs(t0, robot.core.now_ms)));
+            }
+        }
         if let Some(cmd) = link.take_command() {
             robot.command(cmd);
         }
@@ -317,46 +385,52 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
         let x0 = std::time::Instant::now();
         if let Some(state) = got_state {
             let input = to_input(&state);
-            match restore {
-                None => {
-                    let r = runner::loop_once(
-                        &mut link,
-                        &mut exec,
-                        &mut io,
-                        &mut lstats,
-                        &input,
-                        now,
-                        &|| now,
-                    );
-                    if stopping.is_some() && r.as_ref().is_ok_and(|out| out.at_rest) {
-                        break;
-                    }
-                    if r.is_err() {
-                        // runner::run's failure path.
-                        lstats.link_errors += 1;
-                        health.robot_link.store(false, Ordering::Relaxed);
-                        if !matches!(exec.mode(), Mode::EStop(_)) {
-                            push_record(&mut io, Record::LinkLost);
-                            exec.on_link_lost();
-                        }
-                        health.set_mode(exec.mode());
-                        restore = Some(Restore::Waiting {
-                            until_ms: k + RESTORE_BACKOFF_MS,
-                        });
-                    }
+            // As `runner::run`: every state goes through the loop body, also while the
+            // link is being restored (its send then fails), so the user's reset and arm
+            // dwells reach the executive while the motion is stopped.
+            let r = runner::loop_once(
+                &mut link,
+                &mut exec,
+                &mut io,
+                &mut lstats,
+                &input,
+                now,
+                &|| now,
+            );
+            if stopping.is_some() && r.as_ref().map_or(true, |out| out.at_rest) {
+                // At rest, or stopping with a broken link: nothing left to bring to rest.
+                break;
+            }
+            if r.is_err() && restore.is_none() {
+                // runner::run's failure path.
+                lstats.link_errors += 1;
+                health.robot_link.store(false, Ordering::Relaxed);
+                if !matches!(exec.mode(), Mode::EStop(_)) {
+                    push_record(&mut io, Record::LinkLost);
+                    exec.on_link_lost();
                 }
+                health.set_mode(exec.mode());
+                restore = Some(Restore::Waiting {
+                    until_ms: k + RESTORE_BACKOFF_MS,
+                });
+            }
+            match restore {
                 Some(Restore::Waiting { until_ms }) if k >= until_ms => {
                     // The e-stop policy decides which reflexes may be recovered; one it
-                    // refuses stays until a reset, the loop meanwhile keeps ticking.
+                    // refuses stays until a reset (`FciLink::prepare` answers NotMoving and
+                    // the loop tries again after the longest back-off).
                     let class = dgui_rt::fci::errors::ReflexClass::classify(
                         state.error_mask() | state.reflex_mask(),
                     );
-                    if state.robot_mode == RobotMode::Reflex as u8 && exec.recovery().allows(class)
-                    {
+                    if state.robot_mode != RobotMode::Reflex as u8 {
+                        restore = None;
+                    } else if exec.recovery().allows(class) {
                         link.start_recovery(&mut robot)?;
                         restore = Some(Restore::Recovering);
                     } else {
-                        restore = None;
+                        restore = Some(Restore::Waiting {
+                            until_ms: k + 4 * RESTORE_BACKOFF_MS,
+                        });
                     }
                 }
                 Some(Restore::Recovering) => match link.recovery {
@@ -368,7 +442,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
                     }
                     _ => {}
                 },
-                Some(Restore::Waiting { .. }) => {}
+                _ => {}
             }
             if restore.is_none() && !matches!(link.motion, Motion::Running { .. }) {
                 link.prepare(&mut robot)?;
