@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use dgui::exec::fci_link::FciLink;
 use dgui::robot::fci_client::ConnectOptions;
 use dgui::sim::panda::{SimConfig, SimPanda};
-use dgui_rt::executive::{ExecConfig, Executive, GripperRequest};
+use dgui_rt::executive::{ExecConfig, Executive, GripperOrder};
 use dgui_rt::health::Health;
 use dgui_rt::intent::{Action, Intent};
 use dgui_rt::mode::{EStopReason, Mode};
@@ -43,7 +43,7 @@ impl Rig {
         let (itx, irx) = channel::<Intent, 64>();
         let (atx, arx) = channel::<Action, 16>();
         let (stx, srx) = channel::<Settings, 4>();
-        let (gtx, _grx) = channel::<GripperRequest, 16>();
+        let (gtx, _grx) = channel::<GripperOrder, 16>();
         let (ttx, _trx) = ring::<Telemetry, 1024>();
         let health = Arc::new(Health::new());
         let stop = Arc::new(AtomicBool::new(false));

@@ -97,7 +97,12 @@ fn a_collision_stop_with_the_block_pressed_into_the_table_ends_with_the_arm_free
     println!("modes: {modes:?}");
     let latched = modes
         .iter()
-        .position(|m| matches!(m, Mode::EStop(EStopReason::Force | EStopReason::CollisionReflex)))
+        .position(|m| {
+            matches!(
+                m,
+                Mode::EStop(EStopReason::Force | EStopReason::CollisionReflex)
+            )
+        })
         .expect("the contact latched a force or collision stop");
     let retreat = modes[latched..]
         .iter()
@@ -109,7 +114,9 @@ fn a_collision_stop_with_the_block_pressed_into_the_table_ends_with_the_arm_free
         "armed again after the retreat: {modes:?}"
     );
     assert!(
-        r.robot_reflexes.iter().any(|x| x.contains("cartesian_reflex")),
+        r.robot_reflexes
+            .iter()
+            .any(|x| x.contains("cartesian_reflex")),
         "the injected contact makes the robot's collision reflex: {:?}",
         r.robot_reflexes
     );

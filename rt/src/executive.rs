@@ -134,6 +134,17 @@ pub enum GripperRequest {
     Close,
 }
 
+/// A gripper request as the RT loop hands it to the gripper task: what, when (the loop's
+/// `now`), and the executive's mode epoch it was made in. The task drops one that is too
+/// old or whose epoch is no longer the executive's (an e-stop, pause or disarm came in
+/// between): a request never outlives the mode that allowed it.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+pub struct GripperOrder {
+    pub request: GripperRequest,
+    pub made_at: Instant,
+    pub mode_epoch: u32,
+}
+
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub enum Event {
     ModeChanged {
@@ -153,6 +164,9 @@ pub struct TickOutput {
     pub dq_target: Joints,
     pub mode: Option<Mode>,
     pub gripper: GripperRequest,
+    /// The mode epoch `gripper` was requested in, and the executive's epoch now.
+    pub gripper_epoch: u32,
+    pub mode_epoch: u32,
     pub servo: ServoStatus,
     pub control_step: bool,
     /// The Cartesian velocity the control step asked for, after the cage.
@@ -184,6 +198,9 @@ pub struct Executive {
     /// neutral, so a gaze that was already on an arrow cannot start motion by surprise.
     need_neutral: bool,
     gripper: GripperRequest,
+    gripper_epoch: u32,
+    /// Counts mode changes; published in `Health::mode_epoch` for the gripper task.
+    mode_epoch: u32,
     events: heapless::Vec<Event, MAX_EVENTS>,
     servo_status: ServoStatus,
     v_target: [f64; 3],
@@ -230,6 +247,8 @@ impl Executive {
             robot_error: false,
             need_neutral: true,
             gripper: GripperRequest::None,
+            gripper_epoch: 0,
+            mode_epoch: 0,
             events: heapless::Vec::new(),
             servo_status: ServoStatus::Ok,
             v_target: [0.0; 3],
@@ -267,6 +286,10 @@ impl Executive {
     pub fn mode(&self) -> Mode {
         self.mode
     }
+    /// How many mode changes there have been (wrapping).
+    pub fn mode_epoch(&self) -> u32 {
+        self.mode_epoch
+    }
     pub fn config(&self) -> &ExecConfig {
         &self.cfg
     }
@@ -281,6 +304,7 @@ impl Executive {
         if to != self.mode {
             let from = self.mode;
             self.mode = to;
+            self.mode_epoch = self.mode_epoch.wrapping_add(1);
             let _ = self.events.push(Event::ModeChanged { from, to });
             if to != Mode::Armed {
                 self.end_auto(AutoStatus::ModeLeft);
@@ -503,10 +527,12 @@ impl Executive {
             }
             (Action::GripperOpen, Mode::Armed) => {
                 self.gripper = GripperRequest::Open;
+                self.gripper_epoch = self.mode_epoch;
                 true
             }
             (Action::GripperClose, Mode::Armed) => {
                 self.gripper = GripperRequest::Close;
+                self.gripper_epoch = self.mode_epoch;
                 true
             }
             (
@@ -778,6 +804,8 @@ impl Executive {
             dq_target: self.target,
             mode: Some(self.mode),
             gripper: core::mem::take(&mut self.gripper),
+            gripper_epoch: self.gripper_epoch,
+            mode_epoch: self.mode_epoch,
             servo: self.servo_status,
             control_step,
             v_target: self.v_target,

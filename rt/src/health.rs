@@ -43,6 +43,16 @@ pub struct Health {
     /// Actions the executive refused for the mode (arm while the force is high, a gripper
     /// action while paused, …): the feedback hook sounds each new one.
     pub actions_refused: AtomicU64,
+    /// The executive's mode epoch (it counts mode changes), published every tick: a
+    /// gripper request stamped with another epoch is from before a mode change.
+    pub mode_epoch: AtomicU32,
+    /// Written by the gripper task: requests it dropped as too old (or made while the
+    /// gripper was unreachable), requests it dropped because the mode changed since they
+    /// were made, and Stop commands it sent because an e-stop or pause came in while the
+    /// fingers moved.
+    pub gripper_stale: AtomicU64,
+    pub gripper_mode_dropped: AtomicU64,
+    pub gripper_stops: AtomicU64,
 }
 
 impl Health {

@@ -9,7 +9,7 @@ use std::sync::{mpsc, Arc};
 use std::thread::JoinHandle;
 
 use anyhow::Context;
-use dgui_rt::executive::{Executive, GripperRequest};
+use dgui_rt::executive::{Executive, GripperOrder};
 use dgui_rt::health::Health;
 use dgui_rt::intent::{Action, Intent};
 use dgui_rt::mode::Mode;
@@ -51,7 +51,7 @@ pub struct HostEnds {
     pub intents: Tx<Intent>,
     /// Profile switches: the new user's speed modes, boost and home.
     pub settings: Tx<Settings>,
-    pub gripper: Rx<GripperRequest>,
+    pub gripper: Rx<GripperOrder>,
     pub telemetry: RingRx<Telemetry, 1024>,
 }
 
@@ -59,7 +59,7 @@ pub struct HostEnds {
 type RtEnds = (
     Rx<Intent>,
     Rx<Settings>,
-    Tx<GripperRequest>,
+    Tx<GripperOrder>,
     dgui_rt::queue::RingTx<Telemetry, 1024>,
 );
 
@@ -74,7 +74,7 @@ pub struct ExecEngine {
 pub fn engine(factory: Box<dyn LinkFactory>, record: Option<PathBuf>) -> (ExecEngine, HostEnds) {
     let (itx, irx) = channel::<Intent, INTENT_QUEUE>();
     let (stx, srx) = channel::<Settings, 4>();
-    let (gtx, grx) = channel::<GripperRequest, GRIPPER_QUEUE>();
+    let (gtx, grx) = channel::<GripperOrder, GRIPPER_QUEUE>();
     let (ttx, trx) = ring::<Telemetry, 1024>();
     (
         ExecEngine {

@@ -215,6 +215,28 @@ impl GripperClient {
         }
     }
 
+    /// Waits at most `timeout` for the response to command `id`: `Ok(None)` if it has not
+    /// come yet (the command still runs), so a caller can watch for a reason to stop it.
+    pub fn try_wait(
+        &mut self,
+        id: u32,
+        timeout: Duration,
+    ) -> Result<Option<GripperStatus>, GripperError> {
+        let deadline = self.clock.deadline(timeout.into());
+        loop {
+            if let Some(i) = self.done.iter().position(|(d, _)| *d == id) {
+                return Ok(Some(self.done.swap_remove(i).1));
+            }
+            if self.clock.now() >= deadline {
+                return Ok(None);
+            }
+            match self.pump(deadline, "gripper response") {
+                Err(GripperError::Link(LinkError::Timeout { .. })) => {}
+                r => r?,
+            }
+        }
+    }
+
     /// Waits for the next state datagram and returns the newest one.
     pub fn read_state(&mut self) -> Result<GripperState, GripperError> {
         let deadline = self.clock.deadline(self.opts.state_timeout.into());

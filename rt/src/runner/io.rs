@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use crate::executive::GripperRequest;
+use crate::executive::GripperOrder;
 use crate::health::Health;
 use crate::intent::{Action, Intent};
 use crate::kinematics::Joints;
@@ -34,7 +34,7 @@ pub struct RtIo {
     pub actions: Rx<Action>,
     /// Profile switches: the new user's speeds, boost and home.
     pub settings: Rx<Settings>,
-    pub gripper: Tx<GripperRequest>,
+    pub gripper: Tx<GripperOrder>,
     pub telemetry: RingTx<Telemetry, 1024>,
     pub record: Option<Tx<[u8; crate::record::RECORD_SIZE]>>,
     pub health: Arc<Health>,
@@ -45,7 +45,7 @@ pub struct HostQueues {
     pub intents: Tx<Intent>,
     pub actions: Tx<Action>,
     pub settings: Tx<Settings>,
-    pub gripper: Rx<GripperRequest>,
+    pub gripper: Rx<GripperOrder>,
     pub telemetry: crate::queue::RingRx<Telemetry, 1024>,
     pub record: Option<Rx<[u8; crate::record::RECORD_SIZE]>>,
 }
@@ -58,7 +58,7 @@ pub fn queues(health: Arc<Health>, record: bool) -> (RtIo, HostQueues) {
     let (itx, irx) = crate::queue::channel::<Intent, 64>();
     let (atx, arx) = crate::queue::channel::<Action, 16>();
     let (stx, srx) = crate::queue::channel::<Settings, 4>();
-    let (gtx, grx) = crate::queue::channel::<GripperRequest, 16>();
+    let (gtx, grx) = crate::queue::channel::<GripperOrder, 16>();
     let (ttx, trx) = crate::queue::ring::<Telemetry, 1024>();
     let (rtx, rrx) = if record {
         let (t, r) = crate::queue::channel::<[u8; crate::record::RECORD_SIZE], RECORD_QUEUE>();

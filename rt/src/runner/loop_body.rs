@@ -2,7 +2,7 @@
 
 use core::sync::atomic::{AtomicBool, Ordering};
 
-use crate::executive::{Executive, GripperRequest, RobotInput, TickOutput};
+use crate::executive::{Executive, GripperOrder, GripperRequest, RobotInput, TickOutput};
 use crate::intent::Action;
 use crate::mode::Mode;
 use crate::record::{gripper_code, Record};
@@ -77,9 +77,15 @@ pub fn loop_once(
         },
     );
     if out.gripper != GripperRequest::None {
-        io.gripper.push(out.gripper);
+        // Stamped only; the gripper task judges age and mode against `Health`.
+        io.gripper.push(GripperOrder {
+            request: out.gripper,
+            made_at: now,
+            mode_epoch: out.gripper_epoch,
+        });
     }
     let h = &io.health;
+    h.mode_epoch.store(out.mode_epoch, Ordering::Release);
     h.set_mode(mode);
     let refused = out
         .events

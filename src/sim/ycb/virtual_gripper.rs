@@ -2,14 +2,20 @@
 //! one at a time as `exec::gripper_hook` runs them (open = Move to the open width, close
 //! = Grasp with a wide tolerance), encoded with the gripper wire codec and handed to the
 //! simulated hand's request handler; the command's status response is decoded from the
-//! hand's TCP bytes when the fingers are done.
+//! hand's TCP bytes when the fingers are done. Requests are judged as the hook judges
+//! them (age, mode epoch) and a running one is stopped when its mode ends.
 
-use dgui_rt::executive::GripperRequest;
+use dgui_rt::executive::{GripperOrder, GripperRequest};
 use dgui_rt::fci::gripper::{
-    self as gp, GraspEpsilon, GraspRequest, GripperConnectRequest, GripperConnectStatus,
-    GripperHeader, GripperMoveRequest, GripperService, GripperStatus, GRIPPER_VERSION,
+    self as gp, GripperConnectRequest, GripperConnectStatus, GripperHeader, GripperService,
+    GripperStatus, GRIPPER_VERSION,
 };
+use dgui_rt::fci::Empty;
+use dgui_rt::health::Health;
 use dgui_rt::queue::Rx;
+use dgui_rt::time::Instant;
+
+use crate::exec::gripper_hook::{self, Verdict};
 
 use crate::config::GripperConfig;
 use crate::sim::panda::lockstep::LockstepPanda;
@@ -18,7 +24,9 @@ pub struct VirtualGripper {
     cfg: GripperConfig,
     next_id: u32,
     rx: Vec<u8>,
-    busy: Option<(u32, GripperRequest)>,
+    busy: Option<(u32, GripperOrder)>,
+    /// The Stop sent for the running command, if any.
+    stopping: Option<u32>,
     pub done: u64,
     pub failed: u64,
 }
@@ -30,6 +38,7 @@ impl VirtualGripper {
             next_id: 1,
             rx: Vec::new(),
             busy: None,
+            stopping: None,
             done: 0,
             failed: 0,
         };
@@ -63,11 +72,14 @@ impl VirtualGripper {
         Ok(id)
     }
 
-    /// Reads the hand's answers, then starts the next queued request if idle.
+    /// Reads the hand's answers, stops the running command if its mode has ended, then
+    /// starts the next queued request that is still good if idle.
     pub fn poll(
         &mut self,
         robot: &mut LockstepPanda,
-        requests: &mut Rx<GripperRequest>,
+        requests: &mut Rx<GripperOrder>,
+        health: &Health,
+        now: Instant,
     ) -> anyhow::Result<()> {
         robot.take_gripper_tx(&mut self.rx);
         while let Some(n) = GripperHeader::frame_len(&self.rx)? {
@@ -76,48 +88,47 @@ impl VirtualGripper {
             }
             let msg: Vec<u8> = self.rx.drain(..n).collect();
             let (h, status) = gp::decode_status_response(&msg)?;
-            if let Some((id, req)) = self.busy {
+            if self.stopping == Some(h.command_id) {
+                self.stopping = None;
+            }
+            if let Some((id, o)) = self.busy {
                 if id == h.command_id {
                     self.busy = None;
                     if status == GripperStatus::Success {
                         self.done += 1;
                     } else {
                         self.failed += 1;
-                        tracing::info!("gripper {req:?}: {}", status.name());
+                        tracing::info!("gripper {:?}: {}", o.request, status.name());
                     }
                 }
             }
         }
-        if self.busy.is_some() {
+        if let Some((_, o)) = self.busy {
+            if self.stopping.is_none() && gripper_hook::must_stop(&o, health) {
+                health
+                    .gripper_stops
+                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                self.stopping = Some(self.request::<gp::Stop>(robot, &Empty)?);
+            }
             return Ok(());
         }
-        let Some(req) = requests.pop() else {
+        let Some(o) = requests.pop() else {
             return Ok(());
         };
+        if gripper_hook::judge_and_count(&o, now, health) != Verdict::Run {
+            return Ok(());
+        }
         let g = &self.cfg;
-        let id = match req {
+        let id = match o.request {
             GripperRequest::Open => {
-                let r = GripperMoveRequest {
-                    width: g.open_width_m,
-                    speed: g.speed_mps,
-                };
-                self.request::<gp::Move>(robot, &r)?
+                self.request::<gp::Move>(robot, &gripper_hook::open_request(g))?
             }
             GripperRequest::Close => {
-                let r = GraspRequest {
-                    width: 0.0,
-                    epsilon: GraspEpsilon {
-                        inner: 0.0,
-                        outer: g.open_width_m,
-                    },
-                    speed: g.speed_mps,
-                    force: g.force_n,
-                };
-                self.request::<gp::Grasp>(robot, &r)?
+                self.request::<gp::Grasp>(robot, &gripper_hook::grasp_request(g))?
             }
             GripperRequest::None => return Ok(()),
         };
-        self.busy = Some((id, req));
+        self.busy = Some((id, o));
         Ok(())
     }
 }

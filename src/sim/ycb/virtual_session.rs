@@ -347,7 +347,10 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
         let c0 = std::time::Instant::now();
         if let Some(f) = fault.as_mut() {
             if let Some(msg) = f.step(&mut robot) {
-                say(o, &format!("  fault: {msg} at {:.1} s", secs(t0, robot.core.now_ms)));
+                say(
+                    o,
+                    &format!("  fault: {msg} at {:.1} s", secs(t0, robot.core.now_ms)),
+                );
             }
         }
         if let Some(cmd) = link.take_command() {
@@ -356,7 +359,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
         let got_state = robot.tick().map(RobotState::decode).transpose()?;
         link.poll(&mut robot)?;
         if let Some(g) = gripper.as_mut() {
-            g.poll(&mut robot, &mut host.gripper)?;
+            g.poll(&mut robot, &mut host.gripper, &health, now)?;
         }
         let c1 = std::time::Instant::now();
         st.robot_s += (c1 - c0).as_secs_f64();
