@@ -26,6 +26,7 @@ pub struct Snapshot {
     pub glasses_link: bool,
     pub markers_in_view: u32,
     pub gaze_drops: GazeDropsReply,
+    pub gripper_drops: GripperDropsReply,
     pub speed: dgui_rt::settings::SpeedMode,
     pub auto: dgui_rt::goto::AutoStatus,
     pub tcp: [f64; 3],
@@ -38,6 +39,15 @@ pub struct GazeDropsReply {
     pub foreign: u64,
     pub stale: u64,
     pub clock_outliers: u64,
+}
+
+/// Gripper requests the gripper task did not run (too old or made while the gripper was
+/// unreachable; made before a mode change) and the Stops it sent on an e-stop or pause.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct GripperDropsReply {
+    pub stale: u64,
+    pub mode_changed: u64,
+    pub stops: u64,
 }
 
 impl Snapshot {
@@ -61,6 +71,11 @@ impl Snapshot {
                 foreign: v.gaze_foreign.load(Ordering::Relaxed),
                 stale: v.gaze_stale.load(Ordering::Relaxed),
                 clock_outliers: v.gaze_clock_outliers.load(Ordering::Relaxed),
+            },
+            gripper_drops: GripperDropsReply {
+                stale: h.gripper_stale.load(Ordering::Relaxed),
+                mode_changed: h.gripper_mode_dropped.load(Ordering::Relaxed),
+                stops: h.gripper_stops.load(Ordering::Relaxed),
             },
             speed: h.speed(),
             auto: h.auto().0,
@@ -134,6 +149,7 @@ pub struct StatusReply<'a> {
     pub glasses_link: bool,
     pub markers_in_view: u32,
     pub gaze_drops: GazeDropsReply,
+    pub gripper_drops: GripperDropsReply,
     pub vision: &'a str,
     pub sched: &'a str,
     pub fifo: bool,
@@ -159,6 +175,7 @@ impl<'a> StatusReply<'a> {
             glasses_link: s.glasses_link,
             markers_in_view: s.markers_in_view,
             gaze_drops: s.gaze_drops,
+            gripper_drops: s.gripper_drops,
             vision: if s.vision_idle { "idle" } else { "running" },
             sched: s.sched(),
             fifo: s.fifo,
@@ -195,6 +212,9 @@ mod tests {
         v.gaze_foreign.store(4, Ordering::Relaxed);
         let reply = serde_json::to_value(StatusReply::new(&Snapshot::read(&h, &v))).unwrap();
         assert_eq!(reply["gaze_drops"]["foreign"], 4);
+        h.gripper_mode_dropped.store(2, Ordering::Relaxed);
+        let reply = serde_json::to_value(StatusReply::new(&Snapshot::read(&h, &v))).unwrap();
+        assert_eq!(reply["gripper_drops"]["mode_changed"], 2);
         h.fifo.store(true, Ordering::Release);
         h.mlocked.store(true, Ordering::Release);
         h.set_mode(Mode::Armed);
