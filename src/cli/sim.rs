@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use crate::sim::ycb::params::UserParams;
 use crate::sim::ycb::report;
-use crate::sim::ycb::session::{run_session, SessionOptions};
+use crate::sim::ycb::session::{run_session, Fault, SessionOptions};
 use crate::sim::ycb::virtual_session::{print_stages, run_virtual};
 
 pub use crate::sim::ycb::Clock;
@@ -67,6 +67,41 @@ pub struct Args {
     /// Print every step of the synthetic user's task as it happens.
     #[arg(long, short)]
     pub verbose: bool,
+    /// Virtual clock only: inject a fault. `press-into-table:N` presses block N (1-based)
+    /// 2 mm into the table as soon as it is grasped (the seed-7 stuck-after-reflex case;
+    /// `press-into-table:N:MM` for another depth).
+    #[arg(long, value_parser = parse_fault)]
+    pub fault: Option<Fault>,
+}
+
+fn parse_fault(s: &str) -> Result<Fault, String> {
+    let mut it = s.split(':');
+    let what = it.next().unwrap_or_default();
+    if what != "press-into-table" {
+        return Err(format!(
+            "unknown fault {what:?} (known: press-into-table:BLOCK[:MM])"
+        ));
+    }
+    let block: usize = it
+        .next()
+        .ok_or("press-into-table needs the block number: press-into-table:2")?
+        .parse()
+        .map_err(|e| format!("block number: {e}"))?;
+    if !(1..=8).contains(&block) {
+        return Err(format!("block {block} is not 1..=8"));
+    }
+    let mm: f64 = match it.next() {
+        Some(m) => m.parse().map_err(|e| format!("depth in mm: {e}"))?,
+        None => 2.0,
+    };
+    if !(mm.is_finite() && mm > 0.0 && mm <= 10.0) {
+        return Err(format!("depth {mm} mm is not in (0, 10]"));
+    }
+    Ok(Fault::PressIntoTable {
+        block: block - 1,
+        depth_m: mm * 1e-3,
+        ramp_ms: 100,
+    })
 }
 
 impl Args {
@@ -101,7 +136,7 @@ impl Args {
             progress: !self.json,
             verbose: self.verbose && !self.json,
             progress_stderr: false,
-            fault: None,
+            fault: self.fault,
         }
     }
 }
