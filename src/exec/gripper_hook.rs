@@ -236,3 +236,48 @@ fn execute(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dgui_rt::mode::EStopReason;
+    use proptest::prelude::*;
+
+    fn any_mode() -> impl Strategy<Value = Mode> {
+        prop_oneof![
+            Just(Mode::Disarmed),
+            Just(Mode::Armed),
+            Just(Mode::Paused),
+            (0..EStopReason::ALL.len()).prop_map(|i| Mode::EStop(EStopReason::ALL[i])),
+            (0..EStopReason::ALL.len()).prop_map(|i| Mode::Retreat(EStopReason::ALL[i])),
+        ]
+    }
+
+    proptest! {
+        /// A gripper request starts only while the executive is still armed in the mode
+        /// epoch it was made in, and only within its age bound.
+        #[test]
+        fn a_gripper_request_runs_only_in_its_own_armed_epoch_and_while_fresh(
+            made_ms in 0u64..1_000_000,
+            age_ms in 0u64..10_000,
+            made_epoch in any::<u32>(),
+            epoch_delta in prop_oneof![Just(0u32), any::<u32>()],
+            mode in any_mode(),
+            close in any::<bool>(),
+        ) {
+            let o = GripperOrder {
+                request: if close { GripperRequest::Close } else { GripperRequest::Open },
+                made_at: Instant::from_micros(made_ms * 1000),
+                mode_epoch: made_epoch,
+            };
+            let now = Instant::from_micros((made_ms + age_ms) * 1000);
+            let epoch = made_epoch.wrapping_add(epoch_delta);
+            let v = judge(&o, now, mode, epoch);
+            let ok = mode == Mode::Armed
+                && epoch == made_epoch
+                && age_ms * 1000 <= MAX_REQUEST_AGE.as_micros();
+            prop_assert_eq!(v == Verdict::Run, ok, "{:?} {:?} age {} ms", v, mode, age_ms);
+            prop_assert_eq!(mode_ended(&o, mode, epoch), mode != Mode::Armed || epoch != made_epoch);
+        }
+    }
+}
