@@ -104,7 +104,24 @@ pub struct FciClient<C: Clock = MonotonicClock> {
     motion: Motion,
     broken: Option<LinkError>,
     counters: LinkCounters,
+    /// The request sent by [`FciClient::send_request`] whose response is still owed
+    /// (command, command id), and the response once it came: whoever reads the TCP
+    /// stream first (`recv_state` on the RT cycle, or `take_response`) files it here.
+    outstanding: Option<(u32, u32)>,
+    answer: Option<Answer>,
 }
+
+/// One filed response, kept as bytes (responses to the requests sent without waiting
+/// are a header and a status byte or two).
+#[derive(Copy, Clone)]
+struct Answer {
+    command: u32,
+    id: u32,
+    len: usize,
+    bytes: [u8; ANSWER_LEN],
+}
+
+const ANSWER_LEN: usize = 64;
 
 impl FciClient {
     /// Connects to the robot at `ip`: TCP to the command port, a UDP socket on the same
@@ -154,6 +171,8 @@ impl<C: Clock + Clone> FciClient<C> {
             motion: Motion::Idle,
             broken: None,
             counters: LinkCounters::default(),
+            outstanding: None,
+            answer: None,
         };
         let client_version = opts.version.server_version();
         let resp = client.request::<Connect>(&ConnectRequest {
@@ -175,15 +194,45 @@ impl<C: Clock + Clone> FciClient<C> {
         Ok(client)
     }
 
+    /// [`FciClient::connect_with_clock`] with each blocking step bounded by `step` as well
+    /// (see [`FciClient::reconnect_within`]); the client keeps `opts` for later.
+    pub fn connect_within(
+        ip: IpAddr,
+        opts: &ConnectOptions,
+        clock: C,
+        step: Duration,
+    ) -> Result<FciClient<C>, LinkError> {
+        let mut short = *opts;
+        short.connect_timeout = short.connect_timeout.min(step);
+        short.response_timeout = short.response_timeout.min(step);
+        let mut c = FciClient::connect_with_clock(ip, &short, clock)?;
+        c.opts = *opts;
+        Ok(c)
+    }
+
     /// Drops the old sockets and connects again with the same address and options. A
     /// motion that was running is gone; the robot stopped it.
     pub fn reconnect(&mut self) -> Result<(), LinkError> {
+        self.reconnect_within(Duration::MAX)
+    }
+
+    /// [`FciClient::reconnect`] with each blocking step (TCP connect, Connect response,
+    /// first state) bounded by `step` as well as by the options: the RT thread reconnects
+    /// between heartbeats, so a robot that is slow to answer costs a retry, not the
+    /// watchdog. The options themselves are kept for the new connection.
+    pub fn reconnect_within(&mut self, step: Duration) -> Result<(), LinkError> {
         let mut fresh =
-            FciClient::connect_with_clock(self.robot_ip, &self.opts, self.clock.clone())?;
+            FciClient::connect_within(self.robot_ip, &self.opts, self.clock.clone(), step)?;
         fresh.counters = self.counters;
         fresh.counters.reconnects += 1;
         *self = fresh;
         Ok(())
+    }
+
+    /// The link is closed after a fatal error (the TCP connection is gone or unusable):
+    /// only a reconnect helps.
+    pub fn is_broken(&self) -> bool {
+        self.broken.is_some()
     }
 
     /// Waits up to `state_timeout` for the next state, drains the socket so the newest
@@ -429,6 +478,74 @@ impl<C: Clock + Clone> FciClient<C> {
         }
     }
 
+    /// Sends one request without waiting for its response, which [`recv_state`] files as
+    /// it services the TCP stream and [`take_response`] hands out. One at a time: a second
+    /// one replaces the first, whose response is then counted as unexpected. A `Move`
+    /// answered `MotionStarted` starts the motion here, so its final response is routed
+    /// like one from [`start_motion`].
+    ///
+    /// [`recv_state`]: FciClient::recv_state
+    /// [`take_response`]: FciClient::take_response
+    /// [`start_motion`]: FciClient::start_motion
+    pub fn send_request<S: Service>(&mut self, req: &S::Request) -> Result<u32, LinkError> {
+        if let Some(e) = self.broken {
+            return Err(e);
+        }
+        if S::COMMAND == fci::Command::Move && self.is_moving() {
+            return Err(LinkError::AlreadyMoving);
+        }
+        let id = self.next_command_id;
+        self.next_command_id = self.next_command_id.wrapping_add(1).max(1);
+        let mut buf = [0u8; 512];
+        let n = fci::encode_request::<S>(id, req, &mut buf).map_err(|err| LinkError::Protocol {
+            what: "request",
+            err,
+        })?;
+        self.outstanding = Some((S::COMMAND as u32, id));
+        self.answer = None;
+        // A request is a few dozen bytes into an idle socket: the kernel takes it at once,
+        // so this bound is only hit when the connection is already dead.
+        let timeout = self.opts.response_timeout.min(Duration::from_millis(5));
+        self.tcp
+            .send(&buf[..n], timeout, &self.clock)
+            .map_err(|e| self.fail(e))?;
+        Ok(id)
+    }
+
+    /// The response to the request `id` sent by [`FciClient::send_request`], if it has
+    /// come. Never blocks: reads what the kernel already has.
+    pub fn take_response<S: Service>(&mut self, id: u32) -> Result<Option<S::Response>, LinkError> {
+        if let Some(e) = self.broken {
+            return Err(e);
+        }
+        self.service_tcp()?;
+        match self.answer {
+            Some(a) if a.command == S::COMMAND as u32 && a.id == id => {
+                self.answer = None;
+                fci::decode_response::<S>(&a.bytes[..a.len])
+                    .map(|(_, r)| Some(r))
+                    .map_err(|err| {
+                        self.fail(LinkError::Protocol {
+                            what: "response",
+                            err,
+                        })
+                    })
+            }
+            _ => Ok(None),
+        }
+    }
+
+    pub fn options(&self) -> &ConnectOptions {
+        &self.opts
+    }
+
+    /// After a reflex was recovered the motion it ended is over: the next one may start.
+    pub fn clear_ended_motion(&mut self) {
+        if !self.is_moving() {
+            self.motion = Motion::Idle;
+        }
+    }
+
     /// Newest state (valid after `connect`).
     pub fn state(&self) -> &RobotState {
         &self.state
@@ -504,8 +621,32 @@ impl<C: Clock + Clone> FciClient<C> {
             }
             _ => None,
         };
+        let filed = match (header, self.outstanding) {
+            (Ok(h), Some((command, id)))
+                if h.command == command && h.command_id == id && len <= ANSWER_LEN =>
+            {
+                let mut a = Answer {
+                    command,
+                    id,
+                    len,
+                    bytes: [0u8; ANSWER_LEN],
+                };
+                a.bytes[..len].copy_from_slice(&msg[..len]);
+                Some(a)
+            }
+            _ => None,
+        };
         self.tcp.consume(len);
         let header = header.map_err(|e| self.fail(e))?;
+        if let Some(a) = filed {
+            self.outstanding = None;
+            self.answer = Some(a);
+            if let Some((id, MoveStatus::MotionStarted)) = move_status {
+                self.motion = Motion::Running { command_id: id };
+                self.last_command = RobotCommand::default();
+            }
+            return Ok(());
+        }
         match (self.motion, move_status) {
             (Motion::Running { command_id }, Some((id, status)))
                 if id == command_id && status.is_final() =>

@@ -17,21 +17,29 @@ pub enum LinkError {
     MotionAborted,
     /// Socket closed or unusable.
     Disconnected,
+    /// `restore` is under way (a request to the robot is outstanding, or the robot holds
+    /// a reflex the e-stop policy keeps): call it again after the next state.
+    Pending,
 }
 
 /// The robot side of the loop. Implemented over FCI sockets by the appliance, and by
 /// [`LoopbackLink`] for dry runs and tests.
 pub trait RobotLink {
-    /// Block until the next robot state.
+    /// Wait for the next robot state, at most the link timeout. States keep coming while
+    /// no motion runs (a robot in a reflex still streams them); `Timeout` means the link
+    /// is dead by its own definition (no state within the link timeout).
     fn recv(&mut self) -> Result<RobotInput, LinkError>;
     /// Answer the state `message_id` with a joint-velocity command.
     fn send(&mut self, message_id: u64, dq_c: &Joints) -> Result<(), LinkError>;
     /// Finish the motion cleanly (the arm is at rest). Called once on shutdown.
     fn finish(&mut self) -> Result<(), LinkError>;
-    /// Try to get back to a running motion after a failure: reconnect and/or recover,
-    /// then start a new motion. Returns the joint velocity the robot has now. A robot
+    /// One step towards a running motion after a failure: reconnect and/or recover, then
+    /// start a new motion. Returns the joint velocity the robot has now once the motion
+    /// runs, `Pending` while it is under way. Each call returns within a few
+    /// milliseconds, or within a bounded reconnect attempt when the link is dead: the
+    /// loop beats its heartbeat between calls and keeps reading states meanwhile. A robot
     /// reflex is cleared by automatic error recovery only if `recovery` allows its class
-    /// (the e-stop policy); otherwise this fails and the loop keeps ticking the
+    /// (the e-stop policy); otherwise this stays `Pending` and the loop keeps ticking the
     /// executive on the robot's states until a reset changes the answer.
     fn restore(&mut self, recovery: Recovery) -> Result<Joints, LinkError>;
 }

@@ -126,6 +126,12 @@ pub fn loop_once(
 }
 
 /// The RT loop. Runs until `stop` is set, then decelerates to rest and finishes the motion.
+///
+/// Link discipline: nothing here sleeps. A late state is simply the next one (the
+/// executive continues from what the robot did); a send the robot refuses (its motion
+/// ended in a reflex) keeps the loop reading and ticking the executive on every state
+/// while `restore` is stepped, one short call per pass. Only a dead link (no state within
+/// the link timeout, or the socket gone) is a link loss.
 pub fn run(
     link: &mut dyn RobotLink,
     exec: &mut Executive,
@@ -134,6 +140,9 @@ pub fn run(
 ) -> LoopStats {
     let mut stats = LoopStats::default();
     let mut stopping = false;
+    // No motion runs on the robot: states still tick the executive (their commands go
+    // nowhere) and each pass steps `restore` until a new motion starts.
+    let mut restoring = false;
     loop {
         if stop.load(Ordering::Relaxed) && !stopping {
             stopping = true;
@@ -164,23 +173,31 @@ pub fn run(
             Err(e) => Some(e),
         };
         if let Some(e) = failed {
-            stats.link_errors += 1;
-            io.health.robot_link.store(false, Ordering::Relaxed);
-            if !matches!(exec.mode(), Mode::EStop(_)) {
-                record(io, &mut stats, Record::LinkLost);
-                exec.on_link_lost();
+            if !restoring {
+                stats.link_errors += 1;
             }
-            io.health.set_mode(exec.mode());
+            restoring = true;
+            if matches!(e, LinkError::Timeout | LinkError::Disconnected) {
+                io.health.robot_link.store(false, Ordering::Relaxed);
+                if !matches!(exec.mode(), Mode::EStop(_)) {
+                    record(io, &mut stats, Record::LinkLost);
+                    exec.on_link_lost();
+                }
+                io.health.set_mode(exec.mode());
+            }
             io.health.beat();
-            // Stopping with a broken link: nothing left to bring to rest.
+            // Stopping without a motion: nothing left to bring to rest.
             if stopping {
                 break;
             }
-            let _ = e;
+        }
+        if restoring {
             if let Ok(dq) = link.restore(exec.recovery()) {
                 record(io, &mut stats, Record::MotionStart { dq });
                 exec.on_motion_start(&dq);
+                restoring = false;
             }
+            io.health.beat();
         }
     }
     io.health.stopped.store(true, Ordering::Release);
