@@ -310,3 +310,386 @@ fn load_model_library_is_answered_not_hung() {
         .unwrap();
     assert_eq!(status, fci::LoadModelLibraryStatus::Error);
 }
+
+// ---------------------------------------------------------------------------------------
+// The RT loop's link discipline against a robot scripted to stream states at 1 kHz and
+// to answer (or not) each request as the test decides.
+
+mod streaming {
+    use std::net::IpAddr;
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    use std::sync::{mpsc, Arc, Mutex};
+    use std::thread::JoinHandle;
+    use std::time::{Duration, Instant};
+
+    use dgui::exec::fci_link::{collision_from_config, FciLink};
+    use dgui::robot::ConnectOptions;
+    use std::io::{Read, Write};
+    use std::net::{SocketAddr, TcpListener, UdpSocket};
+    use dgui_rt::estop_policy::Recovery;
+    use dgui_rt::executive::{ExecConfig, Executive, RobotInput};
+    use dgui_rt::fci::{
+        self, CommandHeader, ConnectResponse, ConnectStatus, FrankaError, RobotMode, RobotState,
+    };
+    use dgui_rt::health::Health;
+    use dgui_rt::intent::Action;
+    use dgui_rt::kinematics::Joints;
+    use dgui_rt::queue::Tx;
+    use dgui_rt::runner::{self, LinkError, RobotLink};
+
+    const T: Duration = Duration::from_secs(5);
+
+    /// The robot side: streams `state` (its message_id counted here) about every
+    /// millisecond, forwards each request's (command, id) and sends the replies it is given.
+    pub struct Streamer {
+        pub state: Arc<Mutex<RobotState>>,
+        pub requests: mpsc::Receiver<(u32, u32)>,
+        replies: mpsc::Sender<Vec<u8>>,
+        pub commands: Arc<AtomicU64>,
+        /// message_id of the newest state sent.
+        pub sent: Arc<AtomicU64>,
+        stop: Arc<AtomicBool>,
+        thread: Option<JoinHandle<()>>,
+    }
+
+    impl Streamer {
+        pub fn start(ip: IpAddr, first: RobotState) -> Streamer {
+            // Our own non-blocking sockets: the robot must keep its 1 kHz while it waits
+            // for requests, which blocking reads with kernel timeouts (jiffies) cannot.
+            let addr = SocketAddr::new(ip, fci::COMMAND_PORT);
+            let listener = TcpListener::bind(addr).expect("robot TCP binds");
+            let udp = UdpSocket::bind(addr).expect("robot UDP binds");
+            listener.set_nonblocking(true).unwrap();
+            udp.set_nonblocking(true).unwrap();
+            let state = Arc::new(Mutex::new(first));
+            let (rtx, requests) = mpsc::channel();
+            let (replies, prx) = mpsc::channel::<Vec<u8>>();
+            let commands = Arc::new(AtomicU64::new(0));
+            let stop = Arc::new(AtomicBool::new(false));
+            let sent = Arc::new(AtomicU64::new(0));
+            let (st, cm, sp, se) = (state.clone(), commands.clone(), stop.clone(), sent.clone());
+            let thread = std::thread::spawn(move || {
+                let t_end = Instant::now() + T;
+                let (mut tcp, peer) = loop {
+                    match listener.accept() {
+                        Ok(c) => break c,
+                        Err(_) if Instant::now() < t_end && !sp.load(Ordering::Acquire) => {
+                            std::thread::sleep(Duration::from_millis(1))
+                        }
+                        Err(e) => panic!("no client: {e}"),
+                    }
+                };
+                tcp.set_nonblocking(true).unwrap();
+                tcp.set_nodelay(true).unwrap();
+                let mut rx: Vec<u8> = Vec::new();
+                let mut client_udp: Option<SocketAddr> = None;
+                let mut buf = [0u8; 4096];
+                let mut id = 0u64;
+                let t0 = Instant::now();
+                while !sp.load(Ordering::Acquire) {
+                    match tcp.read(&mut buf) {
+                        Ok(0) => break,
+                        Ok(n) => rx.extend_from_slice(&buf[..n]),
+                        Err(_) => {}
+                    }
+                    while let Ok(Some(n)) = CommandHeader::frame_len(&rx) {
+                        if n > rx.len() {
+                            break;
+                        }
+                        let msg: Vec<u8> = rx.drain(..n).collect();
+                        let h = CommandHeader::decode(&msg).expect("request header");
+                        if h.command == fci::Command::Connect as u32 {
+                            let (_, req) = fci::decode_request::<fci::Connect>(&msg).unwrap();
+                            client_udp = Some(SocketAddr::new(peer.ip(), req.udp_port));
+                            let mut out = [0u8; 64];
+                            let n = fci::encode_response::<fci::Connect>(
+                                h.command_id,
+                                &ConnectResponse {
+                                    status: ConnectStatus::Success,
+                                    version: 5,
+                                },
+                                &mut out,
+                            )
+                            .unwrap();
+                            tcp.write_all(&out[..n]).unwrap();
+                        } else {
+                            let _ = rtx.send((h.command, h.command_id));
+                        }
+                    }
+                    while let Ok(bytes) = prx.try_recv() {
+                        let _ = tcp.write_all(&bytes);
+                    }
+                    while udp.recv_from(&mut buf).is_ok() {
+                        cm.fetch_add(1, Ordering::Relaxed);
+                    }
+                    // One state per millisecond of wall time since the start.
+                    let due = t0.elapsed().as_millis() as u64;
+                    if let (Some(to), true) = (client_udp, id < due) {
+                        id += 1;
+                        let mut s = *st.lock().unwrap();
+                        s.message_id = id;
+                        let mut out = [0u8; RobotState::WIRE_LEN];
+                        s.encode(&mut out).unwrap();
+                        let _ = udp.send_to(&out, to);
+                        se.store(id, Ordering::Release);
+                    }
+                    std::thread::sleep(Duration::from_micros(200));
+                }
+            });
+            Streamer {
+                state,
+                requests,
+                replies,
+                commands,
+                sent,
+                stop,
+                thread: Some(thread),
+            }
+        }
+
+        /// Blocks until the robot has sent `n` more states.
+        pub fn wait_states(&self, n: u64) {
+            let from = self.sent.load(Ordering::Acquire);
+            while self.sent.load(Ordering::Acquire) < from + n {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+
+        pub fn set(&self, f: impl FnOnce(&mut RobotState)) {
+            f(&mut self.state.lock().unwrap());
+        }
+
+        pub fn reply<S: fci::Service>(&self, id: u32, resp: &S::Response) {
+            let mut buf = [0u8; 512];
+            let n = fci::encode_response::<S>(id, resp, &mut buf).unwrap();
+            self.replies.send(buf[..n].to_vec()).unwrap();
+        }
+
+        /// The next request, which must be `S`.
+        pub fn expect<S: fci::Service>(&self, within: Duration) -> u32 {
+            let (command, id) = self
+                .requests
+                .recv_timeout(within)
+                .unwrap_or_else(|_| panic!("no {:?} request", S::COMMAND));
+            assert_eq!(command, S::COMMAND as u32, "expected {:?}", S::COMMAND);
+            id
+        }
+    }
+
+    impl Drop for Streamer {
+        fn drop(&mut self) {
+            self.stop.store(true, Ordering::Release);
+            if let Some(t) = self.thread.take() {
+                let _ = t.join();
+            }
+        }
+    }
+
+    pub fn reflex_state(bit: FrankaError) -> RobotState {
+        let mut s = RobotState {
+            robot_mode: RobotMode::Reflex as u8,
+            q: dgui_rt::kinematics::CAGE_MIDDLE,
+            ..RobotState::default()
+        };
+        s.errors[bit.index()] = true;
+        s.reflex_reason[bit.index()] = true;
+        s
+    }
+
+    /// Wraps the RT thread's link and, at every call in and out, notes how long the
+    /// heartbeat has gone without advancing: measured on the RT thread itself, so a busy
+    /// test thread cannot invent a gap.
+    struct Watch<L> {
+        inner: L,
+        health: Arc<Health>,
+        beat: u64,
+        since: Instant,
+        longest_us: Arc<AtomicU64>,
+    }
+
+    impl<L> Watch<L> {
+        fn look(&mut self) {
+            let (hb, now) = (self.health.heartbeat(), Instant::now());
+            if hb != self.beat {
+                self.beat = hb;
+                self.since = now;
+            } else {
+                let us = now.duration_since(self.since).as_micros() as u64;
+                self.longest_us.fetch_max(us, Ordering::Relaxed);
+            }
+        }
+    }
+
+    impl<L: RobotLink> RobotLink for Watch<L> {
+        fn recv(&mut self) -> Result<RobotInput, LinkError> {
+            self.look();
+            let r = self.inner.recv();
+            self.look();
+            r
+        }
+        fn send(&mut self, id: u64, dq: &Joints) -> Result<(), LinkError> {
+            self.look();
+            let r = self.inner.send(id, dq);
+            self.look();
+            r
+        }
+        fn finish(&mut self) -> Result<(), LinkError> {
+            self.inner.finish()
+        }
+        fn restore(&mut self, r: Recovery) -> Result<Joints, LinkError> {
+            self.look();
+            let out = self.inner.restore(r);
+            self.look();
+            out
+        }
+    }
+
+    /// The executive's RT loop over FCI on its own thread, as the engine runs it.
+    pub struct Loop {
+        pub health: Arc<Health>,
+        pub actions: Tx<Action>,
+        pub longest_without_beat_us: Arc<AtomicU64>,
+        stop: Arc<AtomicBool>,
+        thread: Option<JoinHandle<()>>,
+    }
+
+    impl Loop {
+        pub fn start(ip: IpAddr) -> Loop {
+            let health = Arc::new(Health::new());
+            let (mut io, host) = runner::queues(health.clone(), false);
+            let stop = Arc::new(AtomicBool::new(false));
+            let longest = Arc::new(AtomicU64::new(0));
+            let (h2, s2, l2) = (health.clone(), stop.clone(), longest.clone());
+            let thread = std::thread::spawn(move || {
+                let opts = ConnectOptions {
+                    state_timeout: Duration::from_millis(100),
+                    ..ConnectOptions::default()
+                };
+                let collision = collision_from_config(&dgui::config::CollisionConfig::default());
+                let link = FciLink::open(ip, &opts, collision).expect("connects");
+                let mut link = Watch {
+                    inner: link,
+                    health: h2.clone(),
+                    beat: h2.heartbeat(),
+                    since: Instant::now(),
+                    longest_us: l2,
+                };
+                let mut exec = Executive::new(ExecConfig::paper());
+                runner::run(&mut link, &mut exec, &mut io, &s2);
+            });
+            Loop {
+                health,
+                actions: host.actions,
+                longest_without_beat_us: longest,
+                stop,
+                thread: Some(thread),
+            }
+        }
+
+        pub fn stop(&mut self) {
+            self.stop.store(true, Ordering::Release);
+            if let Some(t) = self.thread.take() {
+                t.join().expect("RT loop thread");
+            }
+        }
+    }
+
+    impl Drop for Loop {
+        fn drop(&mut self) {
+            self.stop();
+        }
+    }
+}
+
+/// A robot that never answers AutomaticErrorRecovery must not hold the RT thread: the
+/// request is sent once, the loop keeps reading every state and ticking the executive at
+/// the robot's rate, and the heartbeat never stands still for 100 ms (the old restore
+/// blocked in the request for its 5 s response timeout).
+#[test]
+fn an_unanswered_recovery_request_never_holds_the_heartbeat_or_the_loop() {
+    use streaming::*;
+    let robot = Streamer::start(
+        ip(40),
+        reflex_state(FrankaError::CommunicationConstraintsViolation),
+    );
+    let mut rt = Loop::start(ip(40));
+    // A communication reflex is recovered automatically (e-stop policy): asked at once.
+    let _id = robot.expect::<fci::AutomaticErrorRecovery>(Duration::from_secs(5));
+    let id0 = rt.health.robot_message_id.load(std::sync::atomic::Ordering::Relaxed);
+    let (hb0, t0) = (rt.health.heartbeat(), std::time::Instant::now());
+    // Leave it unanswered for a second of robot states.
+    robot.wait_states(1000);
+    let id1 = rt.health.robot_message_id.load(std::sync::atomic::Ordering::Relaxed);
+    let hb1 = rt.health.heartbeat();
+    rt.stop();
+    assert!(
+        robot.requests.try_recv().is_err(),
+        "one request, not a retry storm, while it is outstanding"
+    );
+    assert!(
+        id1 >= id0 + 500,
+        "the executive ticked on the robot's states while the request was outstanding: \
+         message id {id0} → {id1} in {:?}",
+        t0.elapsed()
+    );
+    assert!(hb1 > hb0 + 500, "heartbeat {hb0} → {hb1}");
+    let longest = rt
+        .longest_without_beat_us
+        .load(std::sync::atomic::Ordering::Relaxed);
+    assert!(
+        longest < 100_000,
+        "the heartbeat stood still for {longest} µs on the RT thread"
+    );
+    assert!(matches!(
+        rt.health.mode(),
+        dgui_rt::mode::Mode::EStop(dgui_rt::mode::EStopReason::CommReflex)
+    ));
+}
+
+/// E-stop policy, `collision-reflex` row: robot auto-recovery only after the reset. A
+/// robot found in a collision reflex at boot is not recovered by the connect: the
+/// executive latches the reflex from the first state, nothing is asked of the robot
+/// through the hold-off, and the user's reset is what lets the link recover it and start
+/// the motion.
+#[test]
+fn a_collision_reflex_found_at_boot_is_not_recovered_before_the_users_reset() {
+    use dgui_rt::intent::Action;
+    use dgui_rt::mode::{EStopReason, Mode};
+    use streaming::*;
+    let robot = Streamer::start(ip(41), reflex_state(FrankaError::CartesianReflex));
+    let mut rt = Loop::start(ip(41));
+    // Longer than the 1000 ms hold-off, in robot states.
+    robot.wait_states(1500);
+    assert!(
+        robot.requests.try_recv().is_err(),
+        "nothing asked of a robot in a collision reflex before the reset"
+    );
+    assert_eq!(rt.health.mode(), Mode::EStop(EStopReason::CollisionReflex));
+    assert_eq!(robot.commands.load(std::sync::atomic::Ordering::Relaxed), 0);
+    rt.actions.push(Action::ResetEStop);
+    let id = robot.expect::<fci::AutomaticErrorRecovery>(Duration::from_secs(5));
+    assert_eq!(rt.health.mode(), Mode::Disarmed, "the reset leads to Disarmed");
+    robot.set(|s| *s = RobotState {
+        robot_mode: RobotMode::Idle as u8,
+        q: dgui_rt::kinematics::CAGE_MIDDLE,
+        ..RobotState::default()
+    });
+    robot.reply::<fci::AutomaticErrorRecovery>(
+        id,
+        &fci::AutomaticErrorRecoveryStatus::Success,
+    );
+    let id = robot.expect::<fci::SetCollisionBehavior>(Duration::from_secs(5));
+    robot.reply::<fci::SetCollisionBehavior>(id, &fci::SetterStatus::Success);
+    let id = robot.expect::<fci::Move>(Duration::from_secs(5));
+    robot.set(|s| s.robot_mode = RobotMode::Move as u8);
+    robot.reply::<fci::Move>(id, &MoveStatus::MotionStarted);
+    let t = std::time::Instant::now();
+    while robot.commands.load(std::sync::atomic::Ordering::Relaxed) < 50 {
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "the motion runs after the reset"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(rt.health.mode(), Mode::Disarmed);
+}

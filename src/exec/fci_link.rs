@@ -87,6 +87,11 @@ pub struct RecoveryCounters {
 /// Longest a single blocking step of a reconnect (TCP connect, Connect response, first
 /// state) may take: three of them stay under the 100 ms the heartbeat is held to.
 pub const RECONNECT_STEP: std::time::Duration = std::time::Duration::from_millis(30);
+/// A link silent this long (and at least the link timeout) is reconnected: by then the
+/// robot has given the motion up itself (it allows 20 lost commands), so the reconnect cuts
+/// nothing short. A shorter silence latches link-loss but keeps the connection, so a motion
+/// that outlived it is brought to rest by the executive's own stop.
+pub const RECONNECT_SILENCE: dgui_rt::time::Duration = dgui_rt::time::Duration::from_millis(100);
 /// A refused request is asked again after this long.
 pub const RETRY_AFTER: dgui_rt::time::Duration = dgui_rt::time::Duration::from_millis(100);
 
@@ -215,9 +220,15 @@ impl<C: Clock + Clone> FciLink<C> {
 
     /// The next request, from the newest state.
     fn decide(&mut self, recovery: Recovery, now: Instant) -> Result<Joints, RtLinkError> {
-        let timeout = self.client.options().state_timeout.into();
-        if self.client.is_broken() || now.saturating_since(self.last_state) >= timeout {
+        let timeout: dgui_rt::time::Duration = self.client.options().state_timeout.into();
+        let silent = now.saturating_since(self.last_state);
+        if self.client.is_broken() || silent >= timeout.max(RECONNECT_SILENCE) {
             return self.dead(now, LinkError::Closed);
+        }
+        if silent >= timeout {
+            // Quiet, but not long enough to be sure the robot has given the motion up: a
+            // reconnect now could cut short a motion the executive can still bring to rest.
+            return Err(RtLinkError::Pending);
         }
         let s = *self.client.state();
         if self.client.is_moving() {
@@ -302,7 +313,13 @@ impl<C: Clock + Clone> FciLink<C> {
             Ok(Some(true)) => {
                 self.step = Step::Decide;
                 match req {
-                    Req::Recovery => self.client.clear_ended_motion(),
+                    Req::Recovery => {
+                        self.client.clear_ended_motion();
+                        // Let the robot's next states show it idle before the next ask.
+                        self.step = Step::Wait {
+                            at: now + dgui_rt::time::Duration::from_millis(2),
+                        };
+                    }
                     Req::Collision => self.collision_set = true,
                     Req::Move => {
                         self.counters.motions_started += 1;
@@ -345,7 +362,10 @@ impl<C: Clock + Clone> RobotLink for FciLink<C> {
     fn send(&mut self, message_id: u64, dq_c: &Joints) -> Result<(), RtLinkError> {
         self.client
             .send_command(&RobotCommand::joint_velocity(message_id, *dq_c))
-            .map_err(map)
+            .map_err(map)?;
+        // The motion runs (the Move answer was filed on the way in): nothing to recover.
+        self.step = Step::Decide;
+        Ok(())
     }
 
     fn finish(&mut self) -> Result<(), RtLinkError> {

@@ -161,6 +161,10 @@ pub fn run(
                 let now = monotonic_now();
                 match loop_once(link, exec, io, &mut stats, &state, now, &monotonic_now) {
                     Ok(out) => {
+                        // The robot took the command: its motion runs (it outlived a
+                        // short silence, or it was just started), continuous with what
+                        // the executive follows from the state.
+                        restoring = false;
                         if stopping && out.at_rest {
                             let _ = link.finish();
                             break;
