@@ -17,6 +17,7 @@ use dgui_rt::mode::{EStopReason, Mode};
 use dgui_rt::queue::{channel, ring, Tx};
 use dgui_rt::runner::{monotonic_now, run, RtIo, Telemetry};
 use dgui_rt::settings::Settings;
+use std::sync::atomic::AtomicU64;
 
 const START: [f64; 7] = dgui_rt::kinematics::CAGE_MIDDLE;
 
@@ -29,10 +30,53 @@ struct Rig {
     settings: Tx<Settings>,
     rt: Option<std::thread::JoinHandle<()>>,
     seq: u32,
+    /// Robot states to cut from the link next (see [`Cut`]).
+    cut_states: Arc<AtomicU64>,
+    telemetry: dgui_rt::queue::RingRx<Telemetry, 1024>,
+    /// Every tick's telemetry drained so far.
+    ticks: Vec<Telemetry>,
+}
+
+/// The link with a network cut on demand: the next `cut_states` robot states never reach
+/// the loop (read and dropped here, so no command answers them), then the loop is told
+/// what a dead link tells it, `Timeout`. Counted in robot states, so the robot loses
+/// exactly that many commands however slow this machine is.
+struct Cut {
+    inner: FciLink,
+    cut_states: Arc<AtomicU64>,
+}
+
+impl dgui_rt::runner::RobotLink for Cut {
+    fn recv(&mut self) -> Result<dgui_rt::executive::RobotInput, dgui_rt::runner::LinkError> {
+        let n = self.cut_states.swap(0, Ordering::AcqRel);
+        if n > 0 {
+            let first = self.inner.recv()?.message_id;
+            while self.inner.recv()?.message_id < first + n - 1 {}
+            return Err(dgui_rt::runner::LinkError::Timeout);
+        }
+        self.inner.recv()
+    }
+    fn send(
+        &mut self,
+        id: u64,
+        dq: &dgui_rt::kinematics::Joints,
+    ) -> Result<(), dgui_rt::runner::LinkError> {
+        self.inner.send(id, dq)
+    }
+    fn finish(&mut self) -> Result<(), dgui_rt::runner::LinkError> {
+        self.inner.finish()
+    }
+    fn restore(
+        &mut self,
+        r: dgui_rt::estop_policy::Recovery,
+    ) -> Result<dgui_rt::kinematics::Joints, dgui_rt::runner::LinkError> {
+        self.inner.restore(r)
+    }
 }
 
 impl Rig {
     fn new(n: u8, cfg: ExecConfig) -> Rig {
+        let link_timeout = Duration::from_millis(100);
         let ip = IpAddr::V4(Ipv4Addr::new(127, 0, 0, n));
         let sim = SimPanda::spawn(SimConfig {
             listen: ip,
@@ -44,19 +88,24 @@ impl Rig {
         let (atx, arx) = channel::<Action, 16>();
         let (stx, srx) = channel::<Settings, 4>();
         let (gtx, _grx) = channel::<GripperRequest, 16>();
-        let (ttx, _trx) = ring::<Telemetry, 1024>();
+        let (ttx, trx) = ring::<Telemetry, 1024>();
+        let cut_states = Arc::new(AtomicU64::new(0));
+        let c2 = cut_states.clone();
         let health = Arc::new(Health::new());
         let stop = Arc::new(AtomicBool::new(false));
         let (h2, s2) = (health.clone(), stop.clone());
         let rt = std::thread::spawn(move || {
             let opts = ConnectOptions {
-                state_timeout: Duration::from_millis(100),
+                state_timeout: link_timeout,
                 ..ConnectOptions::default()
             };
             let collision = dgui::exec::fci_link::collision_from_config(
                 &dgui::config::CollisionConfig::default(),
             );
-            let mut link = FciLink::open(ip, &opts, collision).expect("connect to sim");
+            let mut link = Cut {
+                inner: FciLink::open(ip, &opts, collision).expect("connect to sim"),
+                cut_states: c2,
+            };
             let mut io = RtIo {
                 intents: irx,
                 actions: arx,
@@ -78,9 +127,17 @@ impl Rig {
             settings: stx,
             rt: Some(rt),
             seq: 0,
+            cut_states,
+            telemetry: trx,
+            ticks: Vec::new(),
         };
         r.wait(|r| r.health.heartbeat() > 50, 5000, "loop running");
         r
+    }
+    fn drain(&mut self) {
+        while let Some(t) = self.telemetry.pop() {
+            self.ticks.push(t);
+        }
     }
     fn wait(&self, f: impl Fn(&Rig) -> bool, ms: u64, what: &str) {
         let t = Instant::now();
@@ -105,6 +162,7 @@ impl Rig {
                 tracking: true,
             });
             std::thread::sleep(Duration::from_millis(20));
+            self.drain();
         }
     }
     fn tcp(&self) -> [f64; 3] {
@@ -317,4 +375,123 @@ fn profile_switch_speed_mode_home_and_move_to_against_the_simulated_panda() {
         );
     }
     assert_eq!(r.sim.world().link.reflexes, 0, "no reflex; {}", r.why());
+}
+
+/// Link loss at the user's full speed (0.10 m/s along x, the fastest axis), not at rest:
+/// the network goes silent for longer than the link timeout while the arm moves. The
+/// loop latches link-loss; the commanded velocity then only decreases, at the rate
+/// limits (the robot judges every command: no reflex but, if this machine is slow, the
+/// communication reflex for the lost commands themselves), until the arm is at rest; it
+/// stays at rest with the user still looking at the arrow; once the link is back the
+/// user's Arm re-arms (a stop of the link alone, e-stop policy) and the arm moves again.
+#[test]
+fn link_loss_at_full_speed_decelerates_within_limits_stops_and_rearms_once_the_link_is_back() {
+    let comm = dgui_rt::fci::FrankaError::CommunicationConstraintsViolation.bit();
+    let mut r = Rig::new(105, ExecConfig::paper());
+    r.actions.push(Action::Arm);
+    r.wait(|r| r.health.mode() == Mode::Armed, 2000, "armed");
+    r.stream([0.0; 3], 100);
+    let v = [0.10, 0.0, 0.0];
+    r.stream(v, 600);
+    let speed = |r: &Rig| {
+        let w = r.sim.world();
+        let j = dgui_rt::kinematics::jacobian(&w.q, &dgui_rt::kinematics::franka_hand_tcp());
+        let dq = nalgebra::SVector::<f64, 7>::from_column_slice(&w.dq);
+        let lin = (j * dq).fixed_rows::<3>(0).into_owned();
+        lin.norm()
+    };
+    let before = speed(&r);
+    assert!(
+        before > 0.08,
+        "at full speed before the cut: {before} m/s; {}",
+        r.why()
+    );
+    let reflexes0 = r.sim.world().link.reflexes;
+    let id_cut = r.sim.world().message_id;
+    // 15 states lost, then the link reports itself dead: within the robot's 20 lost
+    // commands, so what stops the arm is the executive's own stop.
+    r.cut_states.store(15, Ordering::Release);
+    r.stream(v, 1200);
+    assert_eq!(
+        r.health.mode(),
+        Mode::EStop(EStopReason::LinkLoss),
+        "link-loss latched; {}",
+        r.why()
+    );
+    assert!(r.at_rest(), "the arm stopped; {}", r.why());
+    let w = r.sim.world();
+    assert_eq!(
+        w.link.last_reflex & !comm,
+        0,
+        "every command the robot got was within its limits; {}",
+        r.why()
+    );
+    let reflexed = w.link.reflexes > reflexes0;
+    let stop_by = if reflexed {
+        "the robot's communication reflex (this machine lost more than 20 commands)"
+    } else {
+        "the executive's own stop"
+    };
+    // The commanded velocity from the latch on: never rising, within the acceleration
+    // limit per cycle, down to zero.
+    r.drain();
+    let latched = Mode::EStop(EStopReason::LinkLoss).code();
+    let after: Vec<&Telemetry> = r
+        .ticks
+        .iter()
+        .filter(|t| t.message_id > id_cut && t.mode == latched)
+        .collect();
+    assert!(after.len() > 100, "ticks while latched: {}", after.len());
+    let norm = |q: &[f64; 7]| q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    for w in after.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        assert!(
+            norm(&b.dq_c) <= norm(&a.dq_c) + 1e-9,
+            "commanded speed rose after the latch: {:?} → {:?}",
+            a.dq_c,
+            b.dq_c
+        );
+        // After a robot reflex the robot holds at once and the executive follows it; what
+        // it commands is then not sent, and the robot checked everything it was sent.
+        if b.message_id == a.message_id + 1 && !reflexed {
+            for i in 0..7 {
+                let acc = (b.dq_c[i] - a.dq_c[i]).abs() / 1e-3;
+                assert!(
+                    acc <= dgui_rt::kinematics::DDQ_MAX[i] * 1.0001,
+                    "joint {i} decelerated at {acc} rad/s²"
+                );
+            }
+        }
+    }
+    assert_eq!(after.last().unwrap().dq_c, [0.0; 7], "commanded to rest");
+    // The link is back: the user's Arm re-arms, and the arm moves again from neutral. A
+    // loaded machine may lose the link once more meanwhile (a link-only stop again, seen
+    // and counted): the user simply re-arms again.
+    let mut trips = 0;
+    loop {
+        r.actions.push(Action::Arm);
+        r.wait(
+            |r| r.health.mode() == Mode::Armed,
+            3000,
+            "re-armed once the link is back",
+        );
+        r.stream([0.0; 3], 100);
+        let p0 = r.tcp();
+        r.stream(v, 800);
+        if r.tcp()[0] - p0[0] > 0.02 {
+            break;
+        }
+        let m = r.health.mode();
+        assert!(
+            matches!(
+                m,
+                Mode::EStop(EStopReason::LinkLoss) | Mode::EStop(EStopReason::CommReflex)
+            ) && trips < 3,
+            "moves again after re-arming (stopped by {stop_by}); {}",
+            r.why()
+        );
+        trips += 1;
+        r.stream([0.0; 3], 500);
+    }
+    eprintln!("link loss at {before:.3} m/s: stopped by {stop_by}; {trips} later link trips on this machine");
 }

@@ -324,8 +324,6 @@ mod streaming {
 
     use dgui::exec::fci_link::{collision_from_config, FciLink};
     use dgui::robot::ConnectOptions;
-    use std::io::{Read, Write};
-    use std::net::{SocketAddr, TcpListener, UdpSocket};
     use dgui_rt::estop_policy::Recovery;
     use dgui_rt::executive::{ExecConfig, Executive, RobotInput};
     use dgui_rt::fci::{
@@ -336,6 +334,8 @@ mod streaming {
     use dgui_rt::kinematics::Joints;
     use dgui_rt::queue::Tx;
     use dgui_rt::runner::{self, LinkError, RobotLink};
+    use std::io::{Read, Write};
+    use std::net::{SocketAddr, TcpListener, UdpSocket};
 
     const T: Duration = Duration::from_secs(5);
 
@@ -615,11 +615,17 @@ fn an_unanswered_recovery_request_never_holds_the_heartbeat_or_the_loop() {
     let mut rt = Loop::start(ip(40));
     // A communication reflex is recovered automatically (e-stop policy): asked at once.
     let _id = robot.expect::<fci::AutomaticErrorRecovery>(Duration::from_secs(5));
-    let id0 = rt.health.robot_message_id.load(std::sync::atomic::Ordering::Relaxed);
+    let id0 = rt
+        .health
+        .robot_message_id
+        .load(std::sync::atomic::Ordering::Relaxed);
     let (hb0, t0) = (rt.health.heartbeat(), std::time::Instant::now());
     // Leave it unanswered for a second of robot states.
     robot.wait_states(1000);
-    let id1 = rt.health.robot_message_id.load(std::sync::atomic::Ordering::Relaxed);
+    let id1 = rt
+        .health
+        .robot_message_id
+        .load(std::sync::atomic::Ordering::Relaxed);
     let hb1 = rt.health.heartbeat();
     rt.stop();
     assert!(
@@ -668,16 +674,19 @@ fn a_collision_reflex_found_at_boot_is_not_recovered_before_the_users_reset() {
     assert_eq!(robot.commands.load(std::sync::atomic::Ordering::Relaxed), 0);
     rt.actions.push(Action::ResetEStop);
     let id = robot.expect::<fci::AutomaticErrorRecovery>(Duration::from_secs(5));
-    assert_eq!(rt.health.mode(), Mode::Disarmed, "the reset leads to Disarmed");
-    robot.set(|s| *s = RobotState {
-        robot_mode: RobotMode::Idle as u8,
-        q: dgui_rt::kinematics::CAGE_MIDDLE,
-        ..RobotState::default()
-    });
-    robot.reply::<fci::AutomaticErrorRecovery>(
-        id,
-        &fci::AutomaticErrorRecoveryStatus::Success,
+    assert_eq!(
+        rt.health.mode(),
+        Mode::Disarmed,
+        "the reset leads to Disarmed"
     );
+    robot.set(|s| {
+        *s = RobotState {
+            robot_mode: RobotMode::Idle as u8,
+            q: dgui_rt::kinematics::CAGE_MIDDLE,
+            ..RobotState::default()
+        }
+    });
+    robot.reply::<fci::AutomaticErrorRecovery>(id, &fci::AutomaticErrorRecoveryStatus::Success);
     let id = robot.expect::<fci::SetCollisionBehavior>(Duration::from_secs(5));
     robot.reply::<fci::SetCollisionBehavior>(id, &fci::SetterStatus::Success);
     let id = robot.expect::<fci::Move>(Duration::from_secs(5));

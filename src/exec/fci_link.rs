@@ -329,7 +329,9 @@ impl<C: Clock + Clone> FciLink<C> {
                 Err(RtLinkError::Pending)
             }
             Ok(Some(false)) => self.refused(now),
-            Ok(None) if now.saturating_since(since) > self.client.options().response_timeout.into() => {
+            Ok(None)
+                if now.saturating_since(since) > self.client.options().response_timeout.into() =>
+            {
                 self.counters.unanswered += 1;
                 self.dead(now, LinkError::Closed)
             }
