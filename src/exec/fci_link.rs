@@ -1,6 +1,8 @@
-//! The executive's robot link over FCI: `FciClient` adapted to `runner::RobotLink`, and
-//! the factory that connects at start-up (retrying with bounded back-off while keeping the
-//! heartbeat alive, so the service reports "robot unreachable" instead of hanging).
+//! The executive's robot link over FCI: `FciClient` adapted to `runner::RobotLink`, with
+//! a non-blocking recovery (see [`FciLink`]), and the factory that connects at start-up
+//! (retrying with bounded back-off while keeping the heartbeat alive, so the service
+//! reports "robot unreachable" instead of hanging). The connect starts no motion and
+//! recovers no reflex: the RT loop does both, as the e-stop policy allows.
 
 use std::net::{IpAddr, ToSocketAddrs};
 use std::sync::atomic::{AtomicBool, Ordering};
