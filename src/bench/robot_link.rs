@@ -345,6 +345,10 @@ fn faults(listen: IpAddr, stalls: &[u64]) -> anyhow::Result<ExitCode> {
     let _ = rt.join();
     let total = sim.world().link;
     sim.shutdown();
+    let mode_name = |m: Mode| match m {
+        Mode::EStop(r) => format!("e-stop ({})", r.name()),
+        m => m.name().to_string(),
+    };
     println!("| stall (ms) | lost commands (robot) | late commands | robot reflex | link recovered (ms after the stall) | mode after | user re-armed |");
     println!("|---|---|---|---|---|---|---|");
     for r in &rows {
@@ -364,7 +368,7 @@ fn faults(listen: IpAddr, stalls: &[u64]) -> anyhow::Result<ExitCode> {
             r.late,
             reflex,
             back,
-            r.mode_after.name(),
+            mode_name(r.mode_after),
             if r.rearmed { "yes" } else { "no" }
         );
         println!(
@@ -374,7 +378,7 @@ fn faults(listen: IpAddr, stalls: &[u64]) -> anyhow::Result<ExitCode> {
                 "lost_commands": r.lost, "late_commands": r.late,
                 "reflex": r.reflexed, "comm_reflex": r.comm_reflex,
                 "recovered": r.recovered, "recovery_ms": r.recovery_ms,
-                "mode_after": r.mode_after.name(), "rearmed": r.rearmed,
+                "mode_after": mode_name(r.mode_after), "rearmed": r.rearmed,
             })
         );
     }
