@@ -76,6 +76,9 @@ pub struct ArmInput<'a> {
     pub wrench: [f64; 6],
     /// External joint torques J^T·wrench (Nm).
     pub tau_ext: [f64; 7],
+    /// A cycle the simulator stepped late, catching up with the clock: no state went out
+    /// for it, so its missing command is the simulator's fault, not a lost command.
+    pub excused: bool,
 }
 
 /// Share of the last 100 control cycles that got a command.
@@ -355,13 +358,16 @@ impl Arm {
                 };
                 (t, c.motion.motion_generation_finished, true)
             }
+            None if input.excused => (self.dq, false, false),
             None => {
                 m.misses += 1;
                 // The robot extrapolates a lost command by holding its velocity.
                 (self.dq, false, false)
             }
         };
-        self.window.push(fresh);
+        if input.command.is_some() || !input.excused {
+            self.window.push(fresh);
+        }
         self.motion = Some(m);
         if m.misses >= self.loss_limit {
             self.reflex(FrankaError::CommunicationConstraintsViolation.bit(), ev);
@@ -532,6 +538,7 @@ mod tests {
             command: cmd,
             wrench: [0.0; 6],
             tau_ext: [0.0; 7],
+            excused: false,
         }
     }
 
@@ -619,6 +626,25 @@ mod tests {
             status: MoveStatus::ReflexAborted
         }));
         assert!(arm.reflex_reason[FrankaError::JointMotionGeneratorVelocityDiscontinuity.index()]);
+    }
+
+    #[test]
+    fn cycles_the_simulator_steps_late_are_not_lost_commands() {
+        let mut arm = moving_arm();
+        let cmd = RobotCommand::joint_velocity(1, [0.0; 7]);
+        arm.step(&input(Some(&cmd)), 1);
+        for t in 0..100 {
+            let ev = arm.step(
+                &ArmInput {
+                    excused: true,
+                    ..input(None)
+                },
+                2 + t,
+            );
+            assert!(ev.is_empty(), "{ev:?}");
+        }
+        assert_eq!(arm.mode, ArmMode::Move);
+        assert_eq!(arm.success_rate(), 1.0);
     }
 
     #[test]

@@ -76,11 +76,36 @@ impl PandaCore {
 
     /// One robot millisecond with the newest fresh command (if any).
     pub fn tick(&mut self, command: Option<&RobotCommand>) -> (ArmEvents, Option<HandDone>) {
+        self.step_ms(command, false)
+    }
+
+    /// One robot millisecond the free-running server steps late, catching up with the
+    /// clock: the robot extrapolates as for a lost command, but nobody was sent a state
+    /// for it, so it counts neither toward the loss limit nor the success rate.
+    pub fn catch_up(&mut self) -> (ArmEvents, Option<HandDone>) {
+        self.step_ms(None, true)
+    }
+
+    /// Robot time jumps to `ms` without stepping the arm or the world: the server, too
+    /// late to step every millisecond it missed, keeps message_id on the clock anyway.
+    pub fn skip_to(&mut self, ms: u64) {
+        if ms > self.now_ms {
+            self.now_ms = ms;
+            self.state.message_id = ms;
+        }
+    }
+
+    fn step_ms(
+        &mut self,
+        command: Option<&RobotCommand>,
+        excused: bool,
+    ) -> (ArmEvents, Option<HandDone>) {
         self.now_ms += 1;
         let input = ArmInput {
             command,
             wrench: self.wrench,
             tau_ext: self.tau_ext,
+            excused,
         };
         let events = self.arm.step(&input, self.now_ms);
         let tcp = self.hand_tcp();

@@ -18,8 +18,9 @@ pub struct LinkStats {
     /// Commands that answered a state older than the newest one sent: the cycle they
     /// were for is over, so, as on the real FCI, they count as lost.
     pub late: u64,
-    /// Times the simulator itself woke late, and the milliseconds robot time stood still
-    /// for it (the world pauses rather than skipping cycles).
+    /// Times the simulator itself woke late, and the robot milliseconds no state went out
+    /// for because of it: message_id skips them (it is the clock), the arm extrapolates
+    /// through up to 20 of them, none counts as a lost command.
     pub sim_overruns: u64,
     pub skipped_ticks: u64,
     pub robot_connections: u64,

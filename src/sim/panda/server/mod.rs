@@ -3,12 +3,14 @@
 //! is here, the gripper side (:1338) in `gripper.rs`, sockets and TCP sessions in
 //! `sockets.rs`.
 //!
-//! Clock: cycle k is due at `t0 + k·1 ms` (absolute deadlines, no drift); between
-//! deadlines the thread sleeps in `ppoll` on its sockets, so commands are read (and
-//! timestamped for the round-trip figure) as they arrive. If the thread wakes more than a
-//! cycle late, the missed cycles are stepped without counting lost commands — a late
-//! simulator is not the client's fault — and the client sees the jump in message_id.
-
+//! Clock: cycle k is due at `t0 + k·1 ms` (absolute deadlines, `deadline += period`, no
+//! drift) and its state carries `message_id = k`, so message_id is the robot's 1 kHz clock
+//! read on CLOCK_MONOTONIC, as on a real Panda. Between deadlines the thread sleeps in
+//! `ppoll` on its sockets, so commands are read (and timestamped for the round-trip
+//! figure) as they arrive. If the thread wakes late, the cycles it missed are stepped
+//! (the arm extrapolates, up to [`CATCH_UP_MS`]) without counting lost commands — a late
+//! simulator is not the client's fault — and the client sees message_id skip, exactly as
+//! it would if it had missed those states itself.
 use std::io::{self, ErrorKind, Read, Write};
 use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream, UdpSocket};
 use std::os::fd::{AsRawFd, RawFd};
@@ -45,6 +47,11 @@ pub(super) use sockets::Sockets;
 use sockets::{ReadOutcome, Session};
 
 const PERIOD_US: u64 = 1_000;
+
+/// Most missed milliseconds a late wake-up steps the arm through. Beyond this the
+/// world stands still while message_id keeps to the clock: a real robot never moves on
+/// uncommanded for longer than its 20-command loss budget, so neither does the simulator.
+pub(super) const CATCH_UP_MS: u64 = 20;
 
 struct Server {
     cfg: SimConfig,
@@ -115,9 +122,11 @@ pub(super) fn run(cfg: SimConfig, sockets: Sockets, shared: Arc<Shared>) {
     };
     s.publish();
     let t0 = monotonic_now();
+    let id0 = s.core.now_ms;
+    // Cycles are numbered on the clock: cycle `done` is the last one whose state went out.
     let mut done: u64 = 0;
+    let mut deadline = t0 + RtDuration::from_micros(PERIOD_US);
     while !s.shared.shutdown.load(Ordering::Acquire) {
-        let deadline = t0 + RtDuration::from_micros(PERIOD_US * (done + 1));
         loop {
             s.service();
             let now = monotonic_now();
@@ -130,20 +139,23 @@ pub(super) fn run(cfg: SimConfig, sockets: Sockets, shared: Arc<Shared>) {
                 std::thread::sleep(Duration::from_micros(100));
             }
         }
-        let due = (monotonic_now() - t0).as_micros() / PERIOD_US;
-        let late = due.saturating_sub(done + 1);
+        let due = ((monotonic_now() - t0).as_micros() / PERIOD_US).max(done + 1);
+        let late = due - (done + 1);
+        let cmd = s.pending.take();
+        s.step(cmd.as_ref(), false);
         if late > 0 {
-            // A real robot is never late. When the host starves the simulator, the
-            // world pauses (time dilation) instead of stepping cycles the client never
-            // saw a state for: those would hold the velocity behind the client's back
-            // and turn its next, perfectly continuous command into a jerk reflex.
             s.stats.sim_overruns += 1;
             s.stats.skipped_ticks += late;
-            debug!("sim-robot woke {late} ms late; robot time paused for it");
+            for _ in 0..late.min(CATCH_UP_MS) {
+                s.step(None, true);
+            }
+            s.core.skip_to(id0 + due);
+            debug!("sim-robot woke {late} ms late; message_id skips {late}");
         }
-        let cmd = s.pending.take();
-        s.step(cmd.as_ref());
-        done = due.max(done + 1);
+        done = due;
+        // The next deadline is the next whole millisecond on the clock, never "1 ms after
+        // this work": a late cycle shortens the wait instead of shifting the schedule.
+        deadline = t0 + RtDuration::from_micros(PERIOD_US * (done + 1));
         s.send_state();
         s.send_gripper_state();
         s.apply_controls();
@@ -172,15 +184,20 @@ impl Server {
         (fds, n)
     }
 
-    fn step(&mut self, cmd: Option<&RobotCommand>) {
+    /// One robot millisecond; `catch_up` for the ones a late wake-up missed.
+    fn step(&mut self, cmd: Option<&RobotCommand>, catch_up: bool) {
         let moving = self.core.arm.mode == ArmMode::Move;
-        if moving {
+        if moving && !catch_up {
             match cmd {
                 Some(_) => self.stats.commands += 1,
                 None => self.stats.missed_cycles += 1,
             }
         }
-        let (events, hand) = self.core.tick(cmd);
+        let (events, hand) = if catch_up {
+            self.core.catch_up()
+        } else {
+            self.core.tick(cmd)
+        };
         for e in &events {
             match *e {
                 ArmEvent::MoveFinished { command_id, status } => {
