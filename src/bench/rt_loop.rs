@@ -96,22 +96,32 @@ impl RobotLink for TimedLoopback {
 }
 
 /// FCI against the simulated Panda, recording each state's arrival against the robot's
-/// own 1 ms schedule (message_id), i.e. how late the loop saw it.
+/// own 1 ms schedule: message_id is the robot's clock, so state k is due at
+/// `t0 + (k − k0) ms`, a schedule that cannot drift however late the loop runs (it was
+/// measured against the loop's own previous tick once, and every late tick moved it).
 struct TimedFci {
     link: FciLink,
     first: Option<(u64, Instant)>,
     late: Samples,
+    last_id: Option<u64>,
+    /// Robot cycles the loop never saw a state for (message_id gaps).
+    ids_missed: u64,
 }
 
 impl RobotLink for TimedFci {
     fn recv(&mut self) -> Result<RobotInput, LinkError> {
         let s = self.link.recv()?;
         let now = monotonic_now();
+        if let Some(prev) = self.last_id {
+            self.ids_missed += s.message_id.saturating_sub(prev + 1);
+        }
+        self.last_id = Some(s.message_id);
         let (id0, t0) = *self.first.get_or_insert((s.message_id, now));
         let due = t0 + RtDuration::from_millis(s.message_id.saturating_sub(id0));
         let late = now.saturating_since(due).as_micros();
         self.late.push(late);
-        // Re-anchor on early arrivals: the schedule is the earliest the robot ever delivered.
+        // The first state may itself arrive late: anchor on the earliest arrival seen, so
+        // the schedule is where the robot's clock really is (it only ever moves earlier).
         if now < due {
             self.first = Some((s.message_id, now));
         }
@@ -249,6 +259,9 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     let sim = SimPanda::spawn(SimConfig {
         listen: ip,
         initial_q: super::core::START,
+        // A real robot is never late; a simulator starved by other jobs would be, and
+        // its lateness would be charged to the loop under test.
+        fifo_priority: Some(a.priority),
         ..SimConfig::default()
     })?;
     let ct = if a.no_cyclictest {
@@ -265,12 +278,25 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         link: FciLink::open(ip, &opts, collision)?,
         first: None,
         late: Samples::with_capacity(n),
+        last_id: None,
+        ids_missed: 0,
     };
     let (g, stats) = run_loop(&mut link, a.seconds, a.priority);
     let w = sim.world();
     let extra = format!(
-        ",\"fifo\":{},\"mlock\":{},\"compute_p99_us\":{},\"link_errors\":{},\"robot_success_rate\":{:.3},\"robot_errors\":{}",
-        g.fifo, g.mlocked, stats.compute.quantile(0.99), stats.link_errors, w.success_rate, w.errors
+        ",\"fifo\":{},\"mlock\":{},\"compute_p99_us\":{},\"link_errors\":{},\"ids_missed\":{},\
+         \"robot_success_rate\":{:.3},\"robot_errors\":{},\"robot_late_commands\":{},\
+         \"robot_missed_cycles\":{},\"sim_late_ms\":{}",
+        g.fifo,
+        g.mlocked,
+        stats.compute.quantile(0.99),
+        stats.link_errors,
+        link.ids_missed,
+        w.success_rate,
+        w.errors,
+        w.link.late,
+        w.link.missed_cycles,
+        w.link.skipped_ticks
     );
     link.late.report("loop.sim_panda", &extra);
     if !a.no_cyclictest {
