@@ -29,6 +29,9 @@ pub enum CauseGone {
     StatesArrive,
     /// The robot reports no error any more (it recovered on its own policy).
     RobotRecovered,
+    /// The robot's success rate has been at or above the threshold for
+    /// [`RATE_RECOVERY_STATES`] states in a row, and states arrive.
+    RateRecovered,
 }
 
 /// Where an accepted reset leads.
@@ -72,7 +75,7 @@ pub struct ReasonPolicy {
 /// reset is a second, separate act, not the tail of whatever caused the stop.
 pub const HOLD_OFF_MS: u64 = 1000;
 
-pub const POLICY: [ReasonPolicy; 9] = [
+pub const POLICY: [ReasonPolicy; 10] = [
     ReasonPolicy {
         reason: EStopReason::Force,
         latched_by: "contact force over 30 N on 3 consecutive 1 ms states",
@@ -162,6 +165,17 @@ pub const POLICY: [ReasonPolicy; 9] = [
         rank: 2,
     },
     ReasonPolicy {
+        reason: EStopReason::LowSuccessRate,
+        latched_by: "robot's `control_command_success_rate` under `[robot] min_success_rate` while armed, once a motion has run 100 states",
+        hold_off_ms: 0,
+        cause_gone: CauseGone::RateRecovered,
+        cleared_by: ClearedBy::User,
+        after_reset: AfterReset::Disarmed,
+        recovery: RobotRecovery::Automatic,
+        arm_clears: true,
+        rank: 1,
+    },
+    ReasonPolicy {
         reason: EStopReason::InternalFault,
         latched_by: "non-finite joint state or command, servo fault",
         hold_off_ms: HOLD_OFF_MS,
@@ -225,6 +239,10 @@ pub const RETREAT_SPEED_MPS: f64 = 0.02;
 pub const RETREAT_RELEASE_MARGIN_N: f64 = 10.0;
 /// In retreat, a force rising this far above the lowest force seen there re-latches Force.
 pub const RETREAT_RISE_MARGIN_N: f64 = 3.0;
+/// States in a row with the success rate back at or above the threshold before a
+/// low-success-rate stop may be cleared: the robot's own window (its last 100 commands),
+/// so the rate that clears it is a fresh one, not the tail of the bad stretch.
+pub const RATE_RECOVERY_STATES: u32 = 100;
 /// More missed states than the robot itself tolerates (it stops after 20 lost commands).
 pub const WATCHDOG_GAP_STATES: u64 = 20;
 
@@ -246,6 +264,7 @@ pub fn write_markdown(out: &mut impl core::fmt::Write) -> core::fmt::Result {
             CauseGone::AtRest => "arm at rest",
             CauseGone::StatesArrive => "states arrive again",
             CauseGone::RobotRecovered => "robot reports no error",
+            CauseGone::RateRecovered => "success rate at or above the threshold for 100 states",
         };
         let by = match (p.cleared_by, p.arm_clears) {
             (ClearedBy::User, true) => "user (reset or arm dwell) or caregiver",

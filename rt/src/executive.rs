@@ -20,7 +20,7 @@ use crate::intent::{m_from_um, Action, Intent};
 use crate::kinematics::{self, Joints};
 use crate::mode::{EStopReason, Mode};
 use crate::ratelimit::{JointLimits, RateLimiter, SyncStop};
-use crate::safety::{ForceConfig, ForceMonitor, ROBOT_MODE_REFLEX};
+use crate::safety::{ForceConfig, ForceMonitor, ROBOT_MODE_MOVE, ROBOT_MODE_REFLEX};
 use crate::servo::{self, ServoConfig, ServoStatus};
 use crate::settings::{Settings, SettingsError, SpeedMode};
 use crate::time::{Duration, Instant};
@@ -38,6 +38,10 @@ fn accel_limited(from: &[f64; 3], to: &[f64; 3], step: f64) -> [f64; 3] {
 
 /// Robot period: FCI runs at 1 kHz and every command covers exactly one millisecond.
 pub const ROBOT_DT: f64 = 0.001;
+
+/// One command in five lost over the robot's window: far worse than any working link
+/// (a loaded 2-core VM stays above 0.95), well before the robot's own 20-in-a-row stop.
+pub const DEFAULT_MIN_SUCCESS_RATE: f64 = 0.8;
 
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct ExecConfig {
@@ -71,6 +75,9 @@ pub struct ExecConfig {
     pub cage_breach_tolerance: f64,
     /// Speed cap (m/s) of the retreat out of a contact after a force or collision stop.
     pub retreat_speed: f64,
+    /// The robot's `control_command_success_rate` under this, while armed and moving,
+    /// latches `LowSuccessRate` (0 never does).
+    pub min_success_rate: f64,
 }
 
 impl ExecConfig {
@@ -90,12 +97,13 @@ impl ExecConfig {
             settings: Settings::DEFAULT,
             cage_breach_tolerance: 0.010,
             retreat_speed: estop_policy::RETREAT_SPEED_MPS,
+            min_success_rate: DEFAULT_MIN_SUCCESS_RATE,
         }
     }
 }
 
 /// What the executive needs from one FCI RobotState.
-#[derive(Copy, Clone, Debug, Default, PartialEq)]
+#[derive(Copy, Clone, Debug, PartialEq)]
 pub struct RobotInput {
     pub message_id: u64,
     pub q: Joints,
@@ -111,6 +119,26 @@ pub struct RobotInput {
     pub robot_error: bool,
     /// What those errors (and `reflex_reason`) are, for the e-stop policy.
     pub reflex: ReflexClass,
+    /// FCI `control_command_success_rate`: the share of our last 100 commands that
+    /// reached the robot in time. Judged only while the robot is in Move.
+    pub success_rate: f64,
+}
+
+impl Default for RobotInput {
+    /// A state of a robot at rest whose link is perfect (success rate 1).
+    fn default() -> Self {
+        RobotInput {
+            message_id: 0,
+            q: [0.0; 7],
+            dq_d: [0.0; 7],
+            ddq_d: [0.0; 7],
+            f_ext: [0.0; 6],
+            robot_mode: 0,
+            robot_error: false,
+            reflex: ReflexClass::None,
+            success_rate: 1.0,
+        }
+    }
 }
 
 impl RobotInput {
@@ -213,6 +241,12 @@ pub struct Executive {
     retreat_ceiling: f64,
     retreat_over: u8,
     retreat_under: u8,
+    /// The last state's success rate was under the threshold (robot in Move).
+    rate_low: bool,
+    /// States in a row whose rate was not low.
+    rate_ok_states: u32,
+    /// States in a row with the robot in Move (its rate window filling up).
+    move_states: u32,
 }
 
 impl Executive {
@@ -252,6 +286,9 @@ impl Executive {
             retreat_ceiling: 0.0,
             retreat_over: 0,
             retreat_under: 0,
+            rate_low: false,
+            rate_ok_states: 0,
+            move_states: 0,
         }
     }
 
@@ -355,6 +392,9 @@ impl Executive {
             CauseGone::AtRest => self.limiter.at_rest(),
             CauseGone::StatesArrive => !self.link_down,
             CauseGone::RobotRecovered => !self.link_down && self.reflex == ReflexClass::None,
+            CauseGone::RateRecovered => {
+                !self.link_down && self.rate_ok_states >= estop_policy::RATE_RECOVERY_STATES
+            }
         };
         if !gone || !self.last_finite || self.last_q.is_none() {
             return false;
@@ -441,7 +481,7 @@ impl Executive {
 
     /// The conditions that caused an e-stop are gone right now.
     fn causes_clear(&self) -> bool {
-        self.force.clear() && !self.robot_error && self.last_q.is_some()
+        self.force.clear() && !self.robot_error && !self.rate_low && self.last_q.is_some()
     }
 
     fn arm(&mut self) {
@@ -674,6 +714,24 @@ impl Executive {
             self.limiter.follow(robot.dq_d, robot.ddq_d);
         }
         self.last_message_id = Some(robot.message_id);
+        // The robot's rate covers its last 100 commands; until a motion has run that long
+        // it is a rate of a handful (or of none), not of the link. NaN counts as low: a
+        // rate we cannot read does not show the link is good.
+        self.move_states = if robot.robot_mode == ROBOT_MODE_MOVE {
+            self.move_states.saturating_add(1)
+        } else {
+            0
+        };
+        self.rate_low = self.move_states >= estop_policy::RATE_RECOVERY_STATES
+            && !(robot.success_rate >= self.cfg.min_success_rate);
+        self.rate_ok_states = if self.rate_low {
+            0
+        } else {
+            self.rate_ok_states.saturating_add(1)
+        };
+        if self.rate_low && matches!(self.mode, Mode::Armed | Mode::Retreat(_)) {
+            self.estop(EStopReason::LowSuccessRate);
+        }
         let class = robot.error_class();
         let rising = class != ReflexClass::None && self.reflex == ReflexClass::None;
         self.reflex = class;

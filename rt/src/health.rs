@@ -7,6 +7,9 @@ use crate::mode::Mode;
 
 /// A tick slower than this (state in → command out) counts as an overrun.
 pub const OVERRUN_US: u64 = 500;
+/// An answer this long after its state's arrival missed the robot's 1 ms window: the
+/// robot will have counted it lost (a late command).
+pub const LATE_US: u64 = 1000;
 
 #[derive(Debug, Default)]
 pub struct Health {
@@ -43,6 +46,13 @@ pub struct Health {
     /// Actions the executive refused for the mode (arm while the force is high, a gripper
     /// action while paused, …): the feedback hook sounds each new one.
     pub actions_refused: AtomicU64,
+    /// Robot cycles the controller never saw a state for (message_id gaps).
+    pub lost_cycles: AtomicU64,
+    /// Commands sent [`LATE_US`] or more after their state arrived.
+    pub late_commands: AtomicU64,
+    /// The robot's `control_command_success_rate` in the last state (f64 bits; see
+    /// [`Health::success_rate`]).
+    pub success_rate_bits: AtomicU64,
 }
 
 impl Health {
@@ -76,6 +86,13 @@ impl Health {
     pub fn speed(&self) -> crate::settings::SpeedMode {
         crate::settings::SpeedMode::from_code(self.speed.load(Ordering::Relaxed))
             .unwrap_or_default()
+    }
+    pub fn set_success_rate(&self, r: f64) {
+        self.success_rate_bits.store(r.to_bits(), Ordering::Relaxed);
+    }
+    /// The robot's success rate as last reported; 0 before the first state.
+    pub fn success_rate(&self) -> f64 {
+        f64::from_bits(self.success_rate_bits.load(Ordering::Relaxed))
     }
     pub fn mode(&self) -> Mode {
         Mode::from_code(self.mode.load(Ordering::Acquire)).unwrap_or(Mode::Disarmed)

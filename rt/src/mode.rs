@@ -26,10 +26,14 @@ pub enum EStopReason {
     /// The RT loop itself fell behind: a gap of robot states longer than the robot
     /// tolerates while the arm was commanded to move.
     Watchdog = 9,
+    /// The robot's `control_command_success_rate` (its share of our last 100 commands
+    /// that arrived in time) fell under `[robot] min_success_rate` while moving: the link
+    /// still works, but too badly to steer by.
+    LowSuccessRate = 10,
 }
 
 impl EStopReason {
-    pub const ALL: [EStopReason; 9] = [
+    pub const ALL: [EStopReason; 10] = [
         EStopReason::Force,
         EStopReason::LinkLoss,
         EStopReason::RobotReflex,
@@ -39,6 +43,7 @@ impl EStopReason {
         EStopReason::CollisionReflex,
         EStopReason::CommReflex,
         EStopReason::Watchdog,
+        EStopReason::LowSuccessRate,
     ];
     pub fn name(self) -> &'static str {
         match self {
@@ -51,6 +56,7 @@ impl EStopReason {
             EStopReason::CollisionReflex => "collision-reflex",
             EStopReason::CommReflex => "comm-reflex",
             EStopReason::Watchdog => "watchdog",
+            EStopReason::LowSuccessRate => "low-success-rate",
         }
     }
     pub fn from_code(c: u8) -> Option<Self> {

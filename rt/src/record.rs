@@ -12,7 +12,9 @@ use crate::settings::{Boost, Settings};
 use crate::time::Instant;
 
 pub const RECORD_SIZE: usize = 320;
-pub const MAGIC: &[u8; 8] = b"DGUIREC2";
+pub const MAGIC: &[u8; 8] = b"DGUIREC3";
+/// The previous format: the same records, a [`CONFIG_BLOCK_V2`]-byte configuration block.
+pub const MAGIC_V2: &[u8; 8] = b"DGUIREC2";
 
 // Built on the RT thread every tick: boxing the big variant would allocate there.
 #[allow(clippy::large_enum_variant)]
@@ -183,6 +185,9 @@ impl Record {
                 w.f64s(dq_c);
                 w.u8(*mode);
                 w.u8(*gripper);
+                // XOR with 1.0's bits: exact both ways, and a log from before the field
+                // (zeros) reads as 1.0.
+                w.u64(robot.success_rate.to_bits() ^ 1.0f64.to_bits());
             }
             Record::Intent { intent } => {
                 w.u8(2);
@@ -230,6 +235,7 @@ impl Record {
                 let dq_c = r.f64s::<7>();
                 let mode = r.u8();
                 let gripper = r.u8();
+                let success_rate = f64::from_bits(r.u64() ^ 1.0f64.to_bits());
                 Record::Tick {
                     now,
                     robot: RobotInput {
@@ -241,6 +247,7 @@ impl Record {
                         robot_mode,
                         robot_error,
                         reflex,
+                        success_rate,
                     },
                     dq_c,
                     mode,
@@ -376,6 +383,7 @@ mod tests {
                     robot_mode: 2,
                     robot_error: true,
                     reflex: crate::fci::errors::ReflexClass::Other,
+                    success_rate: 0.93,
                 },
                 dq_c: [f64::MIN_POSITIVE; 7],
                 mode: 0x81,
@@ -423,10 +431,13 @@ mod tests {
 
 /// Size of the configuration block that follows [`MAGIC`] at the start of a log: a replay
 /// must run the executive with exactly the parameters the session ran with.
-pub const CONFIG_BLOCK: usize = 512;
+pub const CONFIG_BLOCK: usize = 1024;
+/// The configuration block of a `DGUIREC2` log (64 values, before `min_success_rate`).
+pub const CONFIG_BLOCK_V2: usize = 512;
+const CONFIG_VALUES: usize = CONFIG_BLOCK / 8;
 
-fn config_values(c: &ExecConfig) -> [f64; 64] {
-    let mut v = [0.0; 64];
+fn config_values(c: &ExecConfig) -> [f64; CONFIG_VALUES] {
+    let mut v = [0.0; CONFIG_VALUES];
     let s = &c.servo;
     let head = [
         s.damping,
@@ -468,6 +479,7 @@ fn config_values(c: &ExecConfig) -> [f64; 64] {
     k += SETTINGS_VALUES;
     v[k] = c.cage_breach_tolerance;
     v[k + 1] = c.retreat_speed;
+    v[k + 2] = c.min_success_rate;
     v
 }
 
@@ -511,12 +523,15 @@ pub fn encode_config(c: &ExecConfig) -> [u8; CONFIG_BLOCK] {
     out
 }
 
+/// Decodes a configuration block of either format ([`CONFIG_BLOCK`] or the older
+/// [`CONFIG_BLOCK_V2`]); values the older block lacks read as 0.
 pub fn decode_config(b: &[u8]) -> Result<ExecConfig, RecordError> {
-    if b.len() < CONFIG_BLOCK {
+    if b.len() < CONFIG_BLOCK_V2 {
         return Err(RecordError::Truncated);
     }
-    let mut v = [0.0f64; 64];
-    for (i, x) in v.iter_mut().enumerate() {
+    let mut v = [0.0f64; CONFIG_VALUES];
+    let n = (b.len() / 8).min(CONFIG_VALUES);
+    for (i, x) in v.iter_mut().enumerate().take(n) {
         let mut a = [0u8; 8];
         a.copy_from_slice(&b[i * 8..i * 8 + 8]);
         *x = f64::from_bits(u64::from_le_bytes(a));
@@ -562,6 +577,8 @@ pub fn decode_config(b: &[u8]) -> Result<ExecConfig, RecordError> {
     k += SETTINGS_VALUES;
     c.cage_breach_tolerance = v[k];
     c.retreat_speed = v[k + 1];
+    // A log from before the field holds 0: the stop did not exist, and never fires.
+    c.min_success_rate = v[k + 2];
     Ok(c)
 }
 
@@ -580,5 +597,14 @@ mod config_tests {
         assert_eq!(back.cage.max[2], 0.3141);
         assert_eq!(back.force.samples, 5);
         assert_eq!(back.tcp.translation.vector, c.tcp.translation.vector);
+        assert_eq!(back.min_success_rate, c.min_success_rate);
+    }
+
+    #[test]
+    fn an_old_config_block_reads_with_the_success_rate_stop_off() {
+        let c = ExecConfig::paper();
+        let back = decode_config(&encode_config(&c)[..CONFIG_BLOCK_V2]).unwrap();
+        assert_eq!(back.min_success_rate, 0.0);
+        assert_eq!(back.retreat_speed, c.retreat_speed);
     }
 }

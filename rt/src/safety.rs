@@ -8,6 +8,8 @@
 
 /// Robot `robot_mode` values (FCI).
 pub const ROBOT_MODE_REFLEX: u8 = 4;
+/// FCI `robot_mode` Move: a motion runs and the robot counts our commands.
+pub const ROBOT_MODE_MOVE: u8 = 2;
 pub const ROBOT_MODE_USER_STOPPED: u8 = 5;
 
 #[derive(Copy, Clone, Debug, PartialEq)]

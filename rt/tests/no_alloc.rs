@@ -98,6 +98,7 @@ fn executive_tick_never_allocates_over_10000_steps() {
                 robot_mode: 2,
                 robot_error: false,
                 reflex: Default::default(),
+                success_rate: 1.0,
             };
             let out = e.tick(&r, Instant::from_millis(k));
             match k {

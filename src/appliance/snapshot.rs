@@ -20,6 +20,12 @@ pub struct Snapshot {
     pub overruns: u64,
     pub intents_dropped: u64,
     pub max_late_us: u32,
+    /// Robot cycles the controller never saw a state for (message_id gaps).
+    pub lost_cycles: u64,
+    /// Commands that left too late for the robot's 1 ms window.
+    pub late_commands: u64,
+    /// The robot's `control_command_success_rate` in the last state.
+    pub success_rate: f64,
     pub rt_stopped: bool,
     pub vision_heartbeat: u64,
     pub vision_idle: bool,
@@ -51,6 +57,9 @@ impl Snapshot {
             overruns: h.overruns.load(Ordering::Relaxed),
             intents_dropped: h.intents_dropped.load(Ordering::Relaxed),
             max_late_us: h.max_late_us.load(Ordering::Relaxed),
+            lost_cycles: h.lost_cycles.load(Ordering::Relaxed),
+            late_commands: h.late_commands.load(Ordering::Relaxed),
+            success_rate: h.success_rate(),
             rt_stopped: h.stopped.load(Ordering::Acquire),
             vision_heartbeat: v.heartbeat(),
             vision_idle: v.is_idle(),
@@ -110,6 +119,12 @@ pub fn status_line(s: &Snapshot, verdict: Verdict) -> String {
         None => parts.push(format!("mode {}", s.mode.name())),
     }
     parts.push(format!("robot link {}", up(s.robot_link)));
+    if s.robot_link {
+        parts.push(format!(
+            "success rate {:.2}, {} lost cycles, {} late commands",
+            s.success_rate, s.lost_cycles, s.late_commands
+        ));
+    }
     parts.push(format!("glasses {}", up(s.glasses_link)));
     if s.vision_idle {
         parts.push("vision idle".into());
@@ -142,6 +157,11 @@ pub struct StatusReply<'a> {
     pub overruns: u64,
     pub intents_dropped: u64,
     pub max_late_us: u32,
+    /// Timing health: robot cycles we never saw a state for, commands that left too late
+    /// for the robot's window, and the robot's own success rate (last 100 commands).
+    pub lost_cycles: u64,
+    pub late_commands: u64,
+    pub success_rate: f64,
     pub rt_stopped: bool,
     pub speed: &'a str,
     /// The last autonomous move (home, macro step): running, arrived, interrupted, …
@@ -167,6 +187,9 @@ impl<'a> StatusReply<'a> {
             overruns: s.overruns,
             intents_dropped: s.intents_dropped,
             max_late_us: s.max_late_us,
+            lost_cycles: s.lost_cycles,
+            late_commands: s.late_commands,
+            success_rate: s.success_rate,
             rt_stopped: s.rt_stopped,
             speed: s.speed.name(),
             auto: s.auto.name(),
@@ -205,5 +228,28 @@ mod tests {
             "{line}"
         );
         assert!(line.contains("e-stop: none"), "{line}");
+    }
+
+    #[test]
+    fn status_shows_timing_health() {
+        let h = Health::new();
+        let v = VisionHealth::new();
+        h.robot_link.store(true, Ordering::Release);
+        h.lost_cycles.store(12, Ordering::Relaxed);
+        h.late_commands.store(3, Ordering::Relaxed);
+        h.set_success_rate(0.97);
+        h.set_mode(Mode::EStop(EStopReason::LowSuccessRate));
+        let s = Snapshot::read(&h, &v);
+        let line = status_line(&s, Verdict::Healthy);
+        assert!(
+            line.contains("success rate 0.97, 12 lost cycles, 3 late commands"),
+            "{line}"
+        );
+        assert!(line.contains("e-stop: low-success-rate"), "{line}");
+        let reply = serde_json::to_value(StatusReply::new(&s)).unwrap();
+        assert_eq!(reply["lost_cycles"], 12);
+        assert_eq!(reply["late_commands"], 3);
+        assert_eq!(reply["success_rate"], 0.97);
+        assert_eq!(reply["estop"], "low-success-rate");
     }
 }

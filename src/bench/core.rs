@@ -63,6 +63,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
             robot_mode: 2,
             robot_error: false,
             reflex: Default::default(),
+            success_rate: 1.0,
         };
         let t0 = StdInstant::now();
         let out = std::hint::black_box(e.tick(&r, Instant::from_millis(k)));

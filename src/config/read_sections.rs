@@ -15,6 +15,7 @@ pub fn read_config(root: &Table<'_, '_>) -> Config {
     s.field("link_timeout_ms", &mut c.robot.link_timeout_ms);
     s.field("tcp", &mut c.robot.tcp);
     s.field("tcp_yaw_deg", &mut c.robot.tcp_yaw_deg);
+    s.field("min_success_rate", &mut c.robot.min_success_rate);
     let col = s.section("collision");
     let cc = &mut c.robot.collision;
     col.field("torque_lower", &mut cc.torque_lower);

@@ -27,6 +27,7 @@ pub fn exec_config(c: &Config) -> ExecConfig {
         lag: Cage::PAPER.lag,
     };
     e.cage_breach_tolerance = c.cage.breach_tolerance_mm * 1e-3;
+    e.min_success_rate = c.robot.min_success_rate;
     let t = c.robot.tcp;
     e.tcp = Isometry3::from_parts(
         Translation3::new(t[0], t[1], t[2]),

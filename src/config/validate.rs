@@ -132,6 +132,15 @@ fn robot(c: &Config, k: &mut Checker<'_, '_>) {
     let n = r.tcp.iter().map(|x| x * x).sum::<f64>().sqrt();
     k.range_f("robot.tcp", n, 0.0, true, 0.5, " m from the flange");
     k.range_f("robot.tcp_yaw_deg", r.tcp_yaw_deg, -360.0, true, 360.0, "");
+    k.range_f(
+        "robot.min_success_rate",
+        r.min_success_rate,
+        0.0,
+        true,
+        0.99,
+        ": the share of the robot's last 100 commands that arrived in time (0 disables the \
+         stop; above 0.99 one late command stops the arm)",
+    );
 
     let col = &r.collision;
     let pairs: [(&str, &str, &[f64], &[f64]); 2] = [

@@ -60,6 +60,7 @@ fn to_input(s: &dgui_rt::fci::RobotState) -> RobotInput {
         robot_mode: s.robot_mode,
         robot_error: s.errors.iter().any(|e| *e),
         reflex: ReflexClass::classify(s.error_mask() | s.reflex_mask()),
+        success_rate: s.control_command_success_rate,
     }
 }
 

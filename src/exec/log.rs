@@ -13,7 +13,8 @@ use anyhow::{bail, Context};
 use dgui_rt::executive::ExecConfig;
 use dgui_rt::queue::Rx;
 use dgui_rt::record::{
-    decode_config, encode_config, Record, ReplayReport, Replayer, CONFIG_BLOCK, MAGIC, RECORD_SIZE,
+    decode_config, encode_config, Record, ReplayReport, Replayer, CONFIG_BLOCK, CONFIG_BLOCK_V2, MAGIC, MAGIC_V2,
+    RECORD_SIZE,
 };
 
 pub type RecordRx = Rx<[u8; RECORD_SIZE]>;
@@ -69,13 +70,20 @@ pub fn read(path: &Path) -> anyhow::Result<(ExecConfig, Vec<Record>)> {
     let mut magic = [0u8; 8];
     r.read_exact(&mut magic)
         .with_context(|| format!("{}: too short for a dgui session log", path.display()))?;
-    if &magic != MAGIC {
+    // A log of the previous format has the shorter configuration block (no
+    // min_success_rate: read as 0, the stop did not exist then); its records are the same.
+    let block = if &magic == MAGIC {
+        CONFIG_BLOCK
+    } else if &magic == MAGIC_V2 {
+        CONFIG_BLOCK_V2
+    } else {
         bail!("{}: not a dgui session log (bad magic)", path.display());
-    }
+    };
     let mut cfg = [0u8; CONFIG_BLOCK];
-    r.read_exact(&mut cfg)
+    r.read_exact(&mut cfg[..block])
         .with_context(|| format!("{}: truncated configuration block", path.display()))?;
-    let cfg = decode_config(&cfg)
+    let cfg = &cfg[..block];
+    let cfg = decode_config(cfg)
         .map_err(|e| anyhow::anyhow!("{}: configuration block: {e:?}", path.display()))?;
     let mut recs = Vec::new();
     let mut buf = [0u8; RECORD_SIZE];

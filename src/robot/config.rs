@@ -21,6 +21,9 @@ pub struct RobotConfig {
     /// Flange → TCP rotation about the flange z axis (degrees).
     pub tcp_yaw_deg: f64,
     pub collision: CollisionConfig,
+    /// The robot's `control_command_success_rate` under this while armed and moving
+    /// stops motion (`low-success-rate`); 0 disables the stop.
+    pub min_success_rate: f64,
 }
 
 impl Default for RobotConfig {
@@ -32,6 +35,7 @@ impl Default for RobotConfig {
             tcp: [0.0, 0.0, 0.1034],
             tcp_yaw_deg: -45.0,
             collision: CollisionConfig::default(),
+            min_success_rate: dgui_rt::executive::DEFAULT_MIN_SUCCESS_RATE,
         }
     }
 }

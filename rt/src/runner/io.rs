@@ -26,6 +26,12 @@ pub struct Telemetry {
     /// Mode before this tick, when it changed on this tick.
     pub mode_changed_from: Option<u8>,
     pub compute_us: u32,
+    /// Robot cycles missed just before this state (message_id gap − 1).
+    pub lost_cycles: u32,
+    /// This tick's command went out too late for the robot's window.
+    pub late: bool,
+    /// The robot's `control_command_success_rate` in this state.
+    pub success_rate: f64,
 }
 
 /// Everything the RT loop talks to besides the robot: preallocated, owned by the loop.

@@ -106,6 +106,7 @@ impl RobotLink for IdealRobot {
             robot_mode: 2,
             robot_error: false,
             reflex: Default::default(),
+            success_rate: 1.0,
         })
     }
     fn send(&mut self, _id: u64, dq_c: &Joints) -> Result<(), LinkError> {

@@ -19,6 +19,12 @@ pub struct LoopStats {
     pub compute: Histogram,
     pub link_errors: u64,
     pub records_dropped: u64,
+    /// Robot cycles the loop never saw a state for (message_id gaps).
+    pub lost_cycles: u64,
+    /// Commands sent too late for the robot's window ([`crate::health::LATE_US`]).
+    pub late_commands: u64,
+    /// message_id of the last state handled (0: none yet).
+    pub last_message_id: u64,
 }
 
 /// Most intents drained per tick: bounded work, newest wins for motion, every action seen.
@@ -46,6 +52,13 @@ pub fn loop_once(
     t_compute: &dyn Fn() -> Instant,
 ) -> Result<TickOutput, LinkError> {
     let t0 = t_compute();
+    let lost = if stats.last_message_id == 0 {
+        0
+    } else {
+        state.message_id.saturating_sub(stats.last_message_id + 1)
+    };
+    stats.last_message_id = state.message_id;
+    stats.lost_cycles += lost;
     for _ in 0..MAX_INTENTS_PER_TICK {
         let Some(i) = io.intents.pop() else { break };
         record(io, stats, Record::Intent { intent: i });
@@ -64,6 +77,7 @@ pub fn loop_once(
     let before = exec.mode();
     let out = exec.tick(state, now);
     let sent = link.send(state.message_id, &out.dq_c);
+    let sent_at = t_compute();
     let mode = out.mode.unwrap_or(Mode::Disarmed);
     record(
         io,
@@ -107,6 +121,17 @@ pub fn loop_once(
     }
     h.max_late_us
         .fetch_max(compute.min(u32::MAX as u64) as u32, Ordering::Relaxed);
+    // Late is judged from the state's arrival, not from the start of our work: the
+    // robot's window started when it sent the state.
+    let late = sent_at.saturating_since(now).as_micros() >= crate::health::LATE_US;
+    if late {
+        stats.late_commands += 1;
+        h.late_commands.fetch_add(1, Ordering::Relaxed);
+    }
+    if lost > 0 {
+        h.lost_cycles.fetch_add(lost, Ordering::Relaxed);
+    }
+    h.set_success_rate(state.success_rate);
     stats.ticks += 1;
     io.telemetry.push(Telemetry {
         now,
@@ -120,6 +145,9 @@ pub fn loop_once(
         gripper: gripper_code(out.gripper),
         mode_changed_from: (before != mode).then(|| before.code()),
         compute_us: compute.min(u32::MAX as u64) as u32,
+        lost_cycles: lost.min(u32::MAX as u64) as u32,
+        late,
+        success_rate: state.success_rate,
     });
     h.beat();
     sent.map(|_| out)

@@ -43,6 +43,8 @@ pub struct Plant {
     pub seq: u32,
     /// When set, `f_ext` comes from this contact and the TCP position.
     pub contact: Option<Spring>,
+    /// What the robot reports as its `control_command_success_rate`.
+    pub success_rate: f64,
 }
 
 impl Plant {
@@ -56,6 +58,7 @@ impl Plant {
             f_ext: [0.0; 6],
             seq: 0,
             contact: None,
+            success_rate: 1.0,
         }
     }
     pub fn ready() -> Self {
@@ -74,6 +77,7 @@ impl Plant {
             robot_mode: 2,
             robot_error: false,
             reflex: Default::default(),
+            success_rate: self.success_rate,
         }
     }
     pub fn tick(&mut self) -> TickOutput {

@@ -47,6 +47,7 @@ pub fn to_input(s: &RobotState) -> RobotInput {
         robot_mode: s.robot_mode,
         robot_error: s.errors.iter().any(|e| *e),
         reflex: dgui_rt::fci::errors::ReflexClass::classify(s.error_mask() | s.reflex_mask()),
+        success_rate: s.control_command_success_rate,
     }
 }
 
