@@ -287,7 +287,8 @@ impl Executive {
             retreat_over: 0,
             retreat_under: 0,
             rate_low: false,
-            rate_ok_states: 0,
+            // No low rate seen yet: a fresh executive may arm at once.
+            rate_ok_states: estop_policy::RATE_RECOVERY_STATES,
             move_states: 0,
         }
     }
@@ -481,7 +482,10 @@ impl Executive {
 
     /// The conditions that caused an e-stop are gone right now.
     fn causes_clear(&self) -> bool {
-        self.force.clear() && !self.robot_error && !self.rate_low && self.last_q.is_some()
+        self.force.clear()
+            && !self.robot_error
+            && self.rate_ok_states >= estop_policy::RATE_RECOVERY_STATES
+            && self.last_q.is_some()
     }
 
     fn arm(&mut self) {

@@ -13,8 +13,8 @@ use anyhow::{bail, Context};
 use dgui_rt::executive::ExecConfig;
 use dgui_rt::queue::Rx;
 use dgui_rt::record::{
-    decode_config, encode_config, Record, ReplayReport, Replayer, CONFIG_BLOCK, CONFIG_BLOCK_V2, MAGIC, MAGIC_V2,
-    RECORD_SIZE,
+    decode_config, encode_config, Record, ReplayReport, Replayer, CONFIG_BLOCK, CONFIG_BLOCK_V2,
+    MAGIC, MAGIC_V2, RECORD_SIZE,
 };
 
 pub type RecordRx = Rx<[u8; RECORD_SIZE]>;
