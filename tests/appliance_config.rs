@@ -182,6 +182,24 @@ fn out_of_range_values_are_refused() {
 }
 
 #[test]
+fn a_success_rate_threshold_outside_0_to_0_99_is_refused_with_its_line() {
+    let dir = Scratch::new("cfg-rate");
+    for bad in ["1.5", "-0.1", "1.0"] {
+        let src = with_files(&dir, &format!("[robot]\nmin_success_rate = {bad}\n"));
+        let errs = errors_in(&dir, &src);
+        let d = find(&errs, "robot.min_success_rate");
+        assert_eq!(d.problem, Problem::OutOfRange, "{d}");
+        assert_eq!(d.line, Some(line_of(&src, "min_success_rate")), "{d}");
+        assert!(d.message.contains("last 100 commands"), "says what it is: {d}");
+    }
+    let src = with_files(&dir, "[robot]\nmin_success_rate = \"high\"\n");
+    let d = find(&errors_in(&dir, &src), "robot.min_success_rate").clone();
+    assert_eq!(d.problem, Problem::WrongType, "{d}");
+    let src = with_files(&dir, "[robot]\nmin_success_rate = 0.9\n");
+    assert!(errors_in(&dir, &src).is_empty());
+}
+
+#[test]
 fn inconsistent_pairs_point_at_the_field_that_was_written() {
     let dir = Scratch::new("cfg-pairs");
     let src = with_files(
