@@ -190,7 +190,10 @@ fn a_success_rate_threshold_outside_0_to_0_99_is_refused_with_its_line() {
         let d = find(&errs, "robot.min_success_rate");
         assert_eq!(d.problem, Problem::OutOfRange, "{d}");
         assert_eq!(d.line, Some(line_of(&src, "min_success_rate")), "{d}");
-        assert!(d.message.contains("last 100 commands"), "says what it is: {d}");
+        assert!(
+            d.message.contains("last 100 commands"),
+            "says what it is: {d}"
+        );
     }
     let src = with_files(&dir, "[robot]\nmin_success_rate = \"high\"\n");
     let d = find(&errors_in(&dir, &src), "robot.min_success_rate").clone();
