@@ -727,7 +727,7 @@ impl Executive {
             0
         };
         self.rate_low = self.move_states >= estop_policy::RATE_RECOVERY_STATES
-            && !(robot.success_rate >= self.cfg.min_success_rate);
+            && (robot.success_rate < self.cfg.min_success_rate || robot.success_rate.is_nan());
         self.rate_ok_states = if self.rate_low {
             0
         } else {

@@ -70,7 +70,7 @@ proptest! {
                     p.intent([0.0, 0.02, 0.0], Action::None);
                 }
                 p.tick();
-                let low = !(s.rate >= THRESHOLD);
+                let low = s.rate < THRESHOLD;
                 ok_run = if low { 0 } else { ok_run.saturating_add(1) };
                 let mode = p.exec.mode();
                 if low && before == Mode::Armed {
