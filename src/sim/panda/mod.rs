@@ -36,6 +36,10 @@ use dgui_rt::kinematics::READY;
 
 pub use stats::{LinkStats, RttHistogram};
 
+/// Above the controller's RT thread (`[rt] priority`, 80 by default): the robot is
+/// another machine, and nothing on this one should make it late.
+pub const SIM_FIFO_PRIORITY: i32 = 85;
+
 /// Everything the simulated robot can be configured with.
 #[derive(Clone, Debug)]
 pub struct SimConfig {
@@ -60,8 +64,11 @@ pub struct SimConfig {
     pub gripper_period_ms: u64,
     /// How long AutomaticErrorRecovery takes (ms).
     pub recovery_ms: u64,
-    /// Run the simulator thread SCHED_FIFO at this priority (benchmarks), if permitted;
-    /// `None` keeps SCHED_OTHER.
+    /// Run the simulator thread SCHED_FIFO at this priority, if permitted; `None` keeps
+    /// SCHED_OTHER. On by default: message_id is the robot's clock, so a simulator
+    /// starved by other jobs shows the controller gaps in it — a stall of more than 20 ms
+    /// while moving latches the controller's watchdog stop — that a real robot, which is
+    /// never late, would not. The thread sleeps between deadlines; FIFO costs nothing.
     pub fifo_priority: Option<i32>,
 }
 
@@ -77,7 +84,7 @@ impl Default for SimConfig {
             initial_q: READY,
             gripper_period_ms: 20,
             recovery_ms: 100,
-            fifo_priority: None,
+            fifo_priority: Some(SIM_FIFO_PRIORITY),
         }
     }
 }
