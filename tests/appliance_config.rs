@@ -370,8 +370,10 @@ fn a_success_rate_threshold_outside_0_to_0_99_is_refused_with_its_line() {
     let src = with_files(&dir, "[robot]\nmin_success_rate = \"high\"\n");
     let d = find(&errors_in(&dir, &src), "robot.min_success_rate").clone();
     assert_eq!(d.problem, Problem::WrongType, "{d}");
-    let src = with_files(&dir, "[robot]\nmin_success_rate = 0.9\n");
-    assert!(errors_in(&dir, &src).is_empty());
+    let ok = "[robot]\naddress = \"10.1.2.3\"\nmin_success_rate = 0.9\n\
+              [cage]\nmin = [0.3, -0.2, 0.05]\nmax = [0.6, 0.2, 0.3]\n";
+    let errs = errors_in(&dir, &with_files(&dir, ok));
+    assert!(errs.is_empty(), "{errs:#?}");
 }
 
 #[test]

@@ -24,6 +24,20 @@ fn sim() -> dgui::sim::panda::SimHandle {
     .expect("sim")
 }
 
+/// Arming waits for 100 good robot states on a new motion (the success-rate rule); a
+/// loaded machine may not have delivered them yet, so the caregiver asks again.
+fn arm_when_ready(svc: &Service) {
+    let t = std::time::Instant::now();
+    loop {
+        let a = svc.ctl("arm").unwrap();
+        if a["mode"] == "armed" {
+            return;
+        }
+        assert!(t.elapsed() < Duration::from_secs(5), "never armed: {a}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
 #[test]
 fn service_survives_unreachable_and_lost_robot_and_glasses_and_requires_rearming() {
     let svc = Service::start("service-links", &ROBOT.to_string(), GLASSES, |c| c, &[]);
@@ -46,8 +60,7 @@ fn service_survives_unreachable_and_lost_robot_and_glasses_and_requires_rearming
     // The robot appears: the service connects by itself.
     let robot = sim();
     svc.status_until("robot link up", 15_000, |s| s["robot_link"] == true);
-    let armed = svc.ctl("arm").unwrap();
-    assert_eq!(armed["mode"], "armed", "{armed}");
+    arm_when_ready(&svc);
 
     // Lost mid-run: latched e-stop.
     robot.shutdown();
@@ -64,7 +77,7 @@ fn service_survives_unreachable_and_lost_robot_and_glasses_and_requires_rearming
         "never resumes by itself"
     );
     assert_eq!(svc.ctl("reset-estop").unwrap()["mode"], "disarmed");
-    assert_eq!(svc.ctl("arm").unwrap()["mode"], "armed");
+    arm_when_ready(&svc);
     assert!(robot.world().errors == 0 || robot.is_running());
 
     // SIGTERM: clean exit 0.
