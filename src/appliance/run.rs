@@ -273,7 +273,7 @@ pub fn run(
     let rt_clean = stop_rt(rt, opts.stop_budget.saturating_sub(used));
     runtime.shutdown_timeout(Duration::from_millis(200));
     // A hook that missed its budget may still own a child (ffmpeg): none outlives us.
-    let left = crate::sys::children::kill_all();
+    let left = crate::sys::children::kill_service_children();
     if left > 0 {
         tracing::warn!("{left} child process(es) still running at exit: killed");
     }

@@ -141,7 +141,8 @@ impl Lights {
     /// Kills whatever still runs (service stopping).
     pub fn shutdown(&mut self) {
         for (mut c, _) in self.running.drain(..) {
-            let done = matches!(c.try_wait(), Ok(Some(_)));
+            // Already killed and reaped by the registry's sweep: the pid is not ours now.
+            let done = !crate::sys::children::owned(c.id()) || matches!(c.try_wait(), Ok(Some(_)));
             if !done {
                 let _ = c.kill();
                 let _ = c.wait();

@@ -277,9 +277,11 @@ impl H264Decoder {
 impl Drop for H264Decoder {
     fn drop(&mut self) {
         self.feed = None;
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        crate::sys::children::reaped(self.child.id());
+        if crate::sys::children::owned(self.child.id()) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+            crate::sys::children::reaped(self.child.id());
+        }
         for t in self.threads.drain(..) {
             let _ = t.join();
         }

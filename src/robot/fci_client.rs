@@ -427,19 +427,29 @@ impl<C: Clock + Clone> FciClient<C> {
         Ok(())
     }
 
+    /// Encodes `req` under the next command id (never 0: the robot reads 0 as "none").
+    fn encode_next<S: Service>(
+        &mut self,
+        req: &S::Request,
+        buf: &mut [u8; 512],
+    ) -> Result<(u32, usize), LinkError> {
+        let id = self.next_command_id;
+        self.next_command_id = self.next_command_id.wrapping_add(1).max(1);
+        let n = fci::encode_request::<S>(id, req, buf).map_err(|err| LinkError::Protocol {
+            what: "request",
+            err,
+        })?;
+        Ok((id, n))
+    }
+
     /// Sends one request and blocks (up to `response_timeout`) for the response with the
     /// same command id. Other responses arriving meanwhile are routed (a motion ending).
     pub fn request<S: Service>(&mut self, req: &S::Request) -> Result<S::Response, LinkError> {
         if let Some(e) = self.broken {
             return Err(e);
         }
-        let id = self.next_command_id;
-        self.next_command_id = self.next_command_id.wrapping_add(1).max(1);
         let mut buf = [0u8; 512];
-        let n = fci::encode_request::<S>(id, req, &mut buf).map_err(|err| LinkError::Protocol {
-            what: "request",
-            err,
-        })?;
+        let (id, n) = self.encode_next::<S>(req, &mut buf)?;
         let timeout = self.opts.response_timeout;
         self.tcp
             .send(&buf[..n], timeout, &self.clock)
@@ -494,13 +504,8 @@ impl<C: Clock + Clone> FciClient<C> {
         if S::COMMAND == fci::Command::Move && self.is_moving() {
             return Err(LinkError::AlreadyMoving);
         }
-        let id = self.next_command_id;
-        self.next_command_id = self.next_command_id.wrapping_add(1).max(1);
         let mut buf = [0u8; 512];
-        let n = fci::encode_request::<S>(id, req, &mut buf).map_err(|err| LinkError::Protocol {
-            what: "request",
-            err,
-        })?;
+        let (id, n) = self.encode_next::<S>(req, &mut buf)?;
         self.outstanding = Some((S::COMMAND as u32, id));
         self.answer = None;
         // A request is a few dozen bytes into an idle socket: the kernel takes it at once,

@@ -30,7 +30,8 @@ impl Encoder {
             width > 0 && height > 0 && width % 2 == 0 && height % 2 == 0 && fps > 0,
             "bad video format {width}x{height}@{fps}"
         );
-        let mut child = crate::sys::children::spawn(
+        let mut child = crate::sys::children::spawn_for(
+            crate::sys::children::Owner::Sim,
             Command::new("ffmpeg")
                 .args(["-hide_banner", "-nostdin", "-loglevel", "error"])
                 .args([
@@ -153,9 +154,11 @@ impl Encoder {
 impl Drop for Encoder {
     fn drop(&mut self) {
         self.stdin = None;
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        crate::sys::children::reaped(self.child.id());
+        if crate::sys::children::owned(self.child.id()) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+            crate::sys::children::reaped(self.child.id());
+        }
         for t in self.threads.drain(..) {
             let _ = t.join();
         }
