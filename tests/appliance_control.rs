@@ -361,3 +361,25 @@ fn ctl_errors_say_what_happened() {
     assert!(err.contains("no service listens on it"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A client that sends requests and hangs up without reading the replies makes the
+/// service's writes hit a closed socket (EPIPE). That must cost the client its replies,
+/// never the service its life: with SIGPIPE at its default action the kernel would kill
+/// the service (and the arm's controller with it) on the second reply.
+#[test]
+fn a_client_that_hangs_up_before_its_replies_never_kills_the_service() {
+    let (_dir, _sd, mut svc) = start("ctl-hangup");
+    for _ in 0..20 {
+        let mut s = UnixStream::connect(&svc.control).unwrap();
+        let _ = s.write_all(b"status\nstatus\nstatus\nstatus\n");
+        drop(s);
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        svc.wait(Duration::from_millis(10)).is_none(),
+        "the service died: {}",
+        svc.stderr()
+    );
+    assert_eq!(json(&svc.ctl("status"))["ok"], true, "{}", svc.stderr());
+    stop(svc);
+}

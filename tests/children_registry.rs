@@ -24,7 +24,10 @@ fn the_services_sweep_kills_only_its_own_children_and_owners_skip_what_it_reaped
 
     assert_eq!(children::kill_service_children(), 1);
     assert!(!alive(s_pid), "the service's child outlived the sweep");
-    assert!(!children::owned(s_pid), "a reaped pid is no longer ours to kill");
+    assert!(
+        !children::owned(s_pid),
+        "a reaped pid is no longer ours to kill"
+    );
     assert!(alive(m_pid), "the sweep killed the simulator's child");
     assert!(children::owned(m_pid));
     // What the owners' drops do: only for a pid still owned.

@@ -234,3 +234,43 @@ fn a_second_sigterm_still_brings_the_arm_to_rest_and_only_a_third_forces() {
     }
     b.glasses.shutdown();
 }
+
+/// A decoder that dies (ffmpeg crashes, or is killed) while the service feeds it video
+/// leaves the service writing into a pipe with no reader. That is EPIPE, handled like any
+/// lost stream — never SIGPIPE, whose default action would kill the arm's controller
+/// mid-motion with nothing brought to rest.
+#[test]
+fn a_decoder_that_dies_mid_stream_never_kills_the_service() {
+    let mut b = bring_up(
+        "sig-pipe",
+        Ipv4Addr::new(127, 0, 0, 117),
+        Ipv4Addr::new(127, 0, 0, 118),
+    );
+    let kids = decoder_children(&b.svc);
+    assert!(
+        !kids.is_empty(),
+        "no ffmpeg decoder under the service\n{}",
+        b.svc.log()
+    );
+    for k in &kids {
+        // SAFETY: kill(2) on the service's own ffmpeg child, found under its pid.
+        unsafe {
+            libc::kill(*k as libc::pid_t, libc::SIGKILL);
+        }
+    }
+    // Video keeps arriving at 25 fps: the service writes into the dead pipe many times.
+    std::thread::sleep(Duration::from_secs(2));
+    assert!(
+        b.svc.child.try_wait().unwrap().is_none(),
+        "the service died with its decoder\n{}",
+        b.svc.log()
+    );
+    let s = b.svc.ctl("status").expect("status answered");
+    assert_eq!(s["ok"], true, "{s}");
+    signal(&b.svc, libc::SIGTERM);
+    let code = wait_exit(&mut b.svc, Duration::from_secs(20));
+    let log = b.svc.log();
+    assert_eq!(code, Some(0), "{log}");
+    assert_at_rest_with_motion_finished(&b.robot, &log);
+    b.glasses.shutdown();
+}

@@ -64,7 +64,6 @@ where
     I: IntoIterator<Item = T>,
     T: Into<OsString> + Clone,
 {
-    quiet_broken_pipe();
     let cli = match Cli::try_parse_from(args) {
         Ok(c) => c,
         Err(e) => {
@@ -72,6 +71,9 @@ where
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
+    if is_filter(&cli.command) {
+        quiet_broken_pipe();
+    }
     let name = command_name(&cli.command);
     // The service sets its own logging from its configuration; every tool logs the same way.
     if !matches!(cli.command, Command::Run(_)) {
@@ -119,6 +121,20 @@ fn command_name(c: &Command) -> &'static str {
         Command::Replay(_) => "replay",
         Command::Bench(_) => "bench",
     }
+}
+
+/// The commands that only print for a reader (`dgui inspect --json | head`). Never the
+/// service, the simulators or the benches: they write into pipes to ffmpeg children, and
+/// with SIGPIPE at its default a decoder that crashed would kill the arm's controller.
+fn is_filter(c: &Command) -> bool {
+    matches!(
+        c,
+        Command::CheckConfig(_)
+            | Command::PrintLayout(_)
+            | Command::Inspect(_)
+            | Command::RenderTestFrame(_)
+            | Command::Replay(_)
+    )
 }
 
 /// `dgui inspect --json | head` closes our stdout early: Rust ignores SIGPIPE, so the next
