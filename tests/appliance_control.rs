@@ -104,7 +104,9 @@ fn bad_requests_get_an_error_reply_and_never_reach_the_executive() {
     let mut s = UnixStream::connect(&svc.control).unwrap();
     s.set_read_timeout(Some(LONG)).unwrap();
     s.write_all(&vec![b'a'; 4096]).unwrap();
-    s.write_all(b"\n").unwrap();
+    // The service may have refused and closed on the 4096 bytes already: the newline then
+    // meets a closed socket (EPIPE, seen under two busy loops), which is the refusal too.
+    let _ = s.write_all(b"\n");
     let mut rd = BufReader::new(&s);
     let mut line = String::new();
     rd.read_line(&mut line).unwrap();
