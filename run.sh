@@ -15,6 +15,7 @@ case "$cmd" in
     exec ./target/release/dgui sim "$@"
     ;;
   test)
+    bash setup/install-python.sh
     echo "== cargo fmt --check"
     cargo fmt --all -- --check
     echo "== cargo clippy"
