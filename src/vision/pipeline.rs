@@ -67,6 +67,9 @@ pub struct GazeOutput {
     pub joy: Joy,
     /// The button looked at, if any.
     pub hit: Option<u16>,
+    /// Event buttons (environment devices) that fired on this sample; the event outputs
+    /// turn each into an `EventActivation` with `Pipeline::event_activation`.
+    pub fired_events: HVec<u16, 4>,
 }
 
 pub struct Pipeline {
@@ -284,7 +287,18 @@ impl Pipeline {
             buttons,
             joy: self.joy,
             hit: hit.map(|i| i as u16),
+            fired_events: HVec::new(),
         }
+    }
+
+    /// What an event button's activation carries (its event name, id, label), stamped
+    /// `at_ns`; None for a button that is not an event button.
+    pub fn event_activation(
+        &self,
+        _button: u16,
+        _at_ns: u64,
+    ) -> Option<crate::interface::EventActivation> {
+        None
     }
 }
 
