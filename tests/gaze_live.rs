@@ -261,6 +261,10 @@ fn a_live_recording_replays_with_the_same_frame_times() {
     drop(client); // flushes the recording
     sim.shutdown();
     assert!(live.len() >= 40);
+    // Live timing depends on how the sync and video sockets interleaved, so the
+    // recording keeps the times it gave each frame; replay uses them.
+    let times = dgui::gaze::record::read_frame_times(&dir.join(dgui::gaze::record::FRAME_TIMES));
+    assert!(times.len() + 1 >= live.len(), "{} frame times", times.len());
 
     let mut src = ReplaySource::open(ReplayConfig::from_dir(&dir, ReplaySpeed::Max, w, h)).unwrap();
     let mut replayed = std::collections::HashMap::new();

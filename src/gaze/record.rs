@@ -3,6 +3,11 @@
 //! `livedata.jsonl` holds the live-data datagrams one per line — the same JSON-lines form
 //! the glasses write to their SD card (`livedata.json`) — and `scene.ts` the MPEG-TS bytes
 //! of the scene video. A replay reads both back through the same parser and demuxer.
+//! `frame_times.txt` holds, per delivered frame, its PTS and the device time the live
+//! client gave it: live, a frame is timed by the sync pairs that had arrived when it was
+//! decoded, which depends on how the two sockets interleaved; a replay that re-derived it
+//! from all pairs could differ by tens of microseconds (seen under load), and the frame
+//! time decides which gaze samples merge with which frame.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -12,6 +17,7 @@ use anyhow::Context;
 
 pub const LIVEDATA: &str = "livedata.jsonl";
 pub const SCENE: &str = "scene.ts";
+pub const FRAME_TIMES: &str = "frame_times.txt";
 
 pub struct Recorder {
     dir: PathBuf,
@@ -33,6 +39,27 @@ impl Recorder {
     pub fn scene(&self) -> ByteSink {
         ByteSink::create(&self.dir.join(SCENE))
     }
+
+    pub fn frame_times(&self) -> LineSink {
+        LineSink::create(&self.dir.join(FRAME_TIMES))
+    }
+}
+
+/// `pts device_ts` per line, both decimal.
+pub fn frame_time_line(pts: u64, device_ts: u64) -> String {
+    format!("{pts} {device_ts}")
+}
+
+/// The frame times of a recording; lines that do not parse are skipped (a recording cut
+/// short ends mid-line), and such frames fall back to the sync pairs.
+pub fn read_frame_times(path: &Path) -> std::collections::HashMap<u64, u64> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .filter_map(|l| {
+            let (a, b) = l.split_once(' ')?;
+            Some((a.parse().ok()?, b.parse().ok()?))
+        })
+        .collect()
 }
 
 /// Datagrams as lines. One with a newline or invalid UTF-8 cannot be a line and is

@@ -5,7 +5,7 @@
 //! At `Max` speed events come as fast as the decoder allows; at `Real` speed each waits
 //! until its time relative to the first `next_event` call. Both give the same stream.
 
-use std::collections::VecDeque;
+use std::collections::{HashMap, VecDeque};
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -21,7 +21,7 @@ use super::datagram::{self, Datagram, DatagramCounters};
 use super::decoder::{DecodeGate, DecodedFrame, GateDecision, H264Decoder};
 use super::link::LinkStatus;
 use super::mpegts::TsDemuxer;
-use super::record::{LIVEDATA, SCENE};
+use super::record::{read_frame_times, FRAME_TIMES, LIVEDATA, SCENE};
 use super::sync::PtsSync;
 use super::{GazeCounters, GazeEvent, GazeSample, GazeSource, Next, SourceStatus, Stream};
 
@@ -35,6 +35,8 @@ pub enum ReplaySpeed {
 pub struct ReplayConfig {
     pub livedata: PathBuf,
     pub scene: Option<PathBuf>,
+    /// The live client's frame times (`record::FRAME_TIMES`), when the recording has them.
+    pub frame_times: Option<PathBuf>,
     pub speed: ReplaySpeed,
     /// Local time the first datagram maps to.
     pub start: Instant,
@@ -46,9 +48,11 @@ impl ReplayConfig {
     /// A recording folder; `scene.ts` is used if present.
     pub fn from_dir(dir: &Path, speed: ReplaySpeed, width: i32, height: i32) -> Self {
         let scene = dir.join(SCENE);
+        let frame_times = dir.join(FRAME_TIMES);
         ReplayConfig {
             livedata: dir.join(LIVEDATA),
             scene: scene.exists().then_some(scene),
+            frame_times: frame_times.exists().then_some(frame_times),
             speed,
             start: Instant::ZERO,
             width,
@@ -61,6 +65,9 @@ pub struct ReplaySource {
     cfg: ReplayConfig,
     gaze: VecDeque<GazeSample>,
     sync: PtsSync,
+    /// PTS → device time as the live client timed each frame; frames not in it are
+    /// timed from the sync pairs.
+    frame_times: HashMap<u64, u64>,
     first_ts: u64,
     frames: Option<Receiver<DecodedFrame>>,
     out: VecDeque<GazeEvent>,
@@ -159,7 +166,13 @@ impl ReplaySource {
                 (Some(rx), Some(h))
             }
         };
+        let frame_times = cfg
+            .frame_times
+            .as_deref()
+            .map(read_frame_times)
+            .unwrap_or_default();
         Ok(ReplaySource {
+            frame_times,
             counters: GazeCounters {
                 datagrams: counters,
                 ..Default::default()
@@ -195,7 +208,8 @@ impl ReplaySource {
                 match rx.recv_timeout(wait) {
                     Ok(f) => {
                         self.counters.frames_decoded += 1;
-                        let Some(dev) = self.sync.device_time(f.pts) else {
+                        let live = self.frame_times.get(&f.pts).copied();
+                        let Some(dev) = live.or_else(|| self.sync.device_time(f.pts)) else {
                             self.counters.frames_unsynced += 1;
                             continue;
                         };

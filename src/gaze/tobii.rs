@@ -19,11 +19,11 @@ use serde::Deserialize;
 use super::clock::monotonic_now;
 use super::decoder::H264Decoder;
 use super::live_core::{Internal, LiveCore};
-use super::record::Recorder;
+use super::record::{frame_time_line, LineSink, Recorder};
 use super::sockets::{data_loop, open_bound, video_loop, LinkParams};
 use super::{
-    new_key, GazeCounters, GazeSource, Next, SourceStatus, TOBII_DEFAULT_ADDRESS, TOBII_PORT,
-    TOBII_RTSP_PORT,
+    new_key, GazeCounters, GazeEvent, GazeSource, Next, SourceStatus, TOBII_DEFAULT_ADDRESS,
+    TOBII_PORT, TOBII_RTSP_PORT,
 };
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Deserialize, Default)]
@@ -96,6 +96,8 @@ pub struct TobiiGlasses {
     threads: Vec<JoinHandle<()>>,
     key: String,
     data_addr: SocketAddr,
+    /// The recording's frame times, written as frames are delivered (see `record`).
+    frame_times: Option<LineSink>,
 }
 
 impl TobiiGlasses {
@@ -175,6 +177,7 @@ impl TobiiGlasses {
             threads,
             key,
             data_addr,
+            frame_times: recorder.as_ref().map(|r| r.frame_times()),
         })
     }
 
@@ -197,6 +200,11 @@ impl GazeSource for TobiiGlasses {
             let now = monotonic_now();
             self.core.poll(now);
             if let Some(e) = self.core.pop() {
+                if let (Some(rec), GazeEvent::Frame { pts, device_ts, .. }) =
+                    (&mut self.frame_times, &e)
+                {
+                    rec.write_line(frame_time_line(*pts, *device_ts).as_bytes());
+                }
                 return Next::Event(e);
             }
             if now >= end {
