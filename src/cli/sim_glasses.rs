@@ -10,7 +10,7 @@ use crate::sim::glasses::{ArucoFrames, ScriptedGaze, SimGlasses, SimGlassesConfi
 
 #[derive(clap::Args, Debug)]
 #[command(
-    about = "Simulated Tobii Pro Glasses 2: gaze JSON and H.264 MPEG-TS scene video over UDP :49152"
+    about = "Simulated Tobii Pro Glasses 2: gaze JSON and H.264 MPEG-TS scene video over UDP :49152, REST API on TCP :80"
 )]
 pub struct Args {
     /// Address to serve on (loopback; use distinct 127.0.0.N for parallel glasses).
@@ -44,6 +44,18 @@ pub struct Args {
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     duration: Option<f64>,
+    /// TCP port of the REST API (status, conf, calibrations).
+    #[arg(long, default_value_t = crate::gaze::tobii_rest::REST_PORT)]
+    rest_port: u16,
+    /// Do not serve the REST API.
+    #[arg(long)]
+    no_rest: bool,
+    /// How long a started calibration stays `calibrating`, ms.
+    #[arg(long, default_value_t = 1500)]
+    calibration_ms: u64,
+    /// End calibrations `failed` (as when the user missed the target).
+    #[arg(long)]
+    calibration_fails: bool,
     /// Instead of serving, write a recording folder of `duration` seconds and exit.
     #[arg(long)]
     record_to: Option<std::path::PathBuf>,
@@ -71,6 +83,11 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         width: a.width,
         height: a.height,
         sync_every: a.sync_every,
+        rest_port: (!a.no_rest).then_some(a.rest_port),
+        rest: crate::sim::glasses::rest::RestSettings {
+            calibration_ms: a.calibration_ms,
+            calibration_fails: a.calibration_fails,
+        },
         ..SimGlassesConfig::default()
     };
     let mut frames = ArucoFrames::default_layout(a.width, a.height)?;
@@ -94,9 +111,14 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     }
     let sim = SimGlasses::spawn(cfg, Box::new(frames), Box::new(ScriptedGaze::tour()))?;
     eprintln!(
-        "sim-glasses: serving on {} (video {:?})",
+        "sim-glasses: serving on {} (video {:?}, REST {})",
         sim.local_addr(),
-        a.video
+        a.video,
+        if a.no_rest {
+            "off".to_string()
+        } else {
+            format!("tcp:{}", a.rest_port)
+        }
     );
     // The command line is where the one production clock is chosen.
     let clock = MonotonicClock;

@@ -37,6 +37,7 @@ pub mod rtsp_capture;
 pub mod sockets;
 pub mod sync;
 pub mod tobii;
+pub mod tobii_rest;
 
 use dgui_rt::time::Instant;
 pub use dgui_wire::{mpegts, tobii as datagram};
@@ -148,6 +149,12 @@ pub trait GazeSource: Send {
 /// Build a `{"type": …, "key": …, "op": "start"}` keep-alive as the Tobii examples do.
 pub fn keepalive(kind: &str, key: &str) -> String {
     format!(r#"{{"type": "{kind}", "key": "{key}", "op": "start"}}"#)
+}
+
+/// The `"op": "stop"` twin of [`keepalive`]: the glasses stop that stream at once instead
+/// of streaming on until the keep-alives' absence times out.
+pub fn keepalive_stop(kind: &str, key: &str) -> String {
+    format!(r#"{{"type": "{kind}", "key": "{key}", "op": "stop"}}"#)
 }
 
 /// A random (v4) UUID string for the keep-alive key.

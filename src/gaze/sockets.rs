@@ -24,7 +24,7 @@ use super::decoder::{DecodeGate, GateDecision, H264Decoder};
 use super::link::Link;
 use super::live_core::Internal;
 use super::mpegts::TsDemuxer;
-use super::{keepalive, GazeCounters, Stream};
+use super::{keepalive, keepalive_stop, GazeCounters, Stream};
 
 #[derive(Copy, Clone)]
 pub(crate) struct LinkParams {
@@ -116,7 +116,7 @@ pub(crate) fn data_loop(
                     });
                 }
                 if tx.send(Internal::Datagram { d, rx }).is_err() {
-                    return;
+                    break;
                 }
             }
             Err(e)
@@ -133,6 +133,12 @@ pub(crate) fn data_loop(
             }
         }
     }
+    send_stop(&sock, &lp, "live.data.unicast", key);
+}
+
+/// One `"op": "stop"` on the way out (best effort: the glasses may already be gone).
+fn send_stop(sock: &UdpSocket, lp: &LinkParams, kind: &str, key: &str) {
+    let _ = sock.send_to(keepalive_stop(kind, key).as_bytes(), lp.device);
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -228,5 +234,6 @@ pub(crate) fn video_loop(
             }
         }
     }
+    send_stop(&sock, &lp, "live.video.unicast", key);
     drop(decoder);
 }

@@ -22,13 +22,14 @@ pub mod encoder;
 pub mod lockstep;
 pub mod offline;
 pub mod producers;
+pub mod rest;
 pub mod rtsp;
 mod streams;
 pub mod wire;
 
 use std::collections::VecDeque;
 use std::net::{IpAddr, SocketAddr, UdpSocket};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
@@ -68,6 +69,9 @@ pub struct SimGlassesConfig {
     /// Also serve `rtsp://listen:rtsp_port/live/scene` (needs `video: Mpegts`, the camera).
     pub rtsp: bool,
     pub rtsp_port: u16,
+    /// Serve the REST API (`rest`) on TCP `listen:port` (the glasses use 80).
+    pub rest_port: Option<u16>,
+    pub rest: rest::RestSettings,
 }
 
 impl Default for SimGlassesConfig {
@@ -87,6 +91,8 @@ impl Default for SimGlassesConfig {
             video_loss_every: 0,
             rtsp: false,
             rtsp_port: crate::gaze::TOBII_RTSP_PORT,
+            rest_port: None,
+            rest: rest::RestSettings::default(),
         }
     }
 }
@@ -106,6 +112,7 @@ pub struct SimStats {
     pub bad_requests: u64,
     pub gaze_sent: u64,
     pub sync_sent: u64,
+    pub vts_sent: u64,
     pub ts_datagrams_sent: u64,
     pub ts_datagrams_lost: u64,
     pub frames_encoded: u64,
@@ -132,6 +139,9 @@ struct Shared {
     stop: Arc<AtomicBool>,
     t0: Instant,
     fanout: Arc<rtsp::Fanout>,
+    /// The gaze rate now (`sys_et_freq`, which the REST API may change).
+    et_freq: Arc<AtomicU32>,
+    rest: Option<Arc<rest::RestState>>,
 }
 
 impl Shared {
@@ -177,6 +187,21 @@ impl SimGlasses {
             .with_context(|| format!("binding {}:{}", cfg.listen, cfg.port))?;
         sock.set_read_timeout(Some(Duration::from_millis(50)))?;
         let video = cfg.video;
+        let et_freq = Arc::new(AtomicU32::new(cfg.gaze_hz));
+        let rest_listener = match cfg.rest_port {
+            Some(port) => Some(
+                std::net::TcpListener::bind((cfg.listen, port))
+                    .with_context(|| format!("binding REST {}:{port}", cfg.listen))?,
+            ),
+            None => None,
+        };
+        let rest = rest_listener.as_ref().map(|_| {
+            Arc::new(rest::RestState::new(
+                cfg.rest.clone(),
+                et_freq.clone(),
+                cfg.fps,
+            ))
+        });
         let shared = Arc::new(Shared {
             cfg,
             sock,
@@ -186,6 +211,8 @@ impl SimGlasses {
             stop: Arc::new(AtomicBool::new(false)),
             t0: monotonic_now(),
             fanout: Arc::default(),
+            et_freq,
+            rest: rest.clone(),
         });
         let mut threads = Vec::new();
         let s = shared.clone();
@@ -200,6 +227,14 @@ impl SimGlasses {
                 .name("sim-glasses-gaze".into())
                 .spawn(move || gaze_loop(&s, gaze))?,
         );
+        if let (Some(l), Some(state)) = (rest_listener, rest) {
+            let (st, v) = (shared.stop.clone(), shared.vanished.clone());
+            threads.push(
+                std::thread::Builder::new()
+                    .name("sim-rest-accept".into())
+                    .spawn(move || rest::serve(l, state, st, v))?,
+            );
+        }
         if shared.cfg.rtsp {
             anyhow::ensure!(
                 video == SimVideo::Mpegts,
@@ -240,6 +275,16 @@ impl SimGlasses {
             .sock
             .local_addr()
             .expect("bound socket has an address")
+    }
+
+    /// The REST API's counters (None when it is not served).
+    pub fn rest_stats(&self) -> Option<rest::RestStats> {
+        self.shared.rest.as_ref().map(|r| r.stats())
+    }
+
+    /// The gaze rate now (`sys_et_freq`).
+    pub fn gaze_hz(&self) -> u32 {
+        self.shared.et_freq.load(Ordering::Relaxed)
     }
 
     /// Drop off the network (`true`) or come back (`false`).

@@ -72,12 +72,22 @@ fn catch_up(next: u64, period_us: u64, elapsed_us: u64) -> u64 {
 }
 
 pub(super) fn gaze_loop(s: &Shared, mut producer: Box<dyn GazeProducer>) {
-    let period_us = 1_000_000 / u64::from(s.cfg.gaze_hz);
+    // The sample grid restarts where it stands whenever `sys_et_freq` changes.
+    let mut hz = s.et_freq.load(Ordering::Relaxed).clamp(1, 1000);
+    let (mut base_us, mut base_gidx) = (0u64, 0u64);
     let mut i: u64 = 0;
     loop {
+        let want = s.et_freq.load(Ordering::Relaxed).clamp(1, 1000);
+        if want != hz {
+            base_us += i * (1_000_000 / u64::from(hz));
+            base_gidx += i;
+            i = 0;
+            hz = want;
+        }
+        let period_us = 1_000_000 / u64::from(hz);
         let elapsed_now = (monotonic_now() - s.t0).as_micros();
-        i = catch_up(i, period_us, elapsed_now);
-        let elapsed_us = i * period_us;
+        i = catch_up(i, period_us, elapsed_now.saturating_sub(base_us));
+        let elapsed_us = base_us + i * period_us;
         if !wait_until(s, s.t0 + RtDuration::from_micros(elapsed_us)) {
             return;
         }
@@ -85,12 +95,13 @@ pub(super) fn gaze_loop(s: &Shared, mut producer: Box<dyn GazeProducer>) {
             elapsed_us,
             device_us: s.cfg.device_clock_start_us + elapsed_us,
         };
+        let gidx = base_gidx + i;
         let gp = producer.gaze(t);
         let peers = s.live_peers(false);
         if !peers.is_empty() {
-            let sent = s.send(&peers, wire::gaze(t.device_us, i, gp).as_bytes());
+            let sent = s.send(&peers, wire::gaze(t.device_us, gidx, gp).as_bytes());
             if s.cfg.extras {
-                for d in wire::extras(t.device_us, i) {
+                for d in wire::extras(t.device_us, gidx) {
                     s.send(&peers, d.as_bytes());
                 }
             }
@@ -112,6 +123,7 @@ pub(super) fn start_streaming_encoder(
     let mut pending: Vec<u8> = Vec::with_capacity(188 * 512);
     let sync_every = u64::from(s.cfg.sync_every);
     let mut last_index: Option<u64> = None;
+    let mut first_pts: Option<u64> = None;
     let loss_every = s.cfg.video_loss_every;
     let mut dgram_no: u64 = 0;
     let s2 = s.clone();
@@ -144,6 +156,9 @@ pub(super) fn start_streaming_encoder(
             last_index = Some(index);
             if (index % sync_every == 0 || skipped) && !data_peers.is_empty() {
                 st.sync_sent += s2.send(&data_peers, wire::sync(device_us, au.pts).as_bytes());
+                let first = *first_pts.get_or_insert(au.pts);
+                let video_us = (au.pts.wrapping_sub(first) & dgui_wire::mpegts::PTS_MASK) * 100 / 9;
+                st.vts_sent += s2.send(&data_peers, wire::vts(device_us, video_us).as_bytes());
             }
         }
         let video_peers = s2.live_peers(true);

@@ -45,6 +45,12 @@ pub fn sync(ts: u64, pts: u64) -> String {
     format!(r#"{{"ts":{ts},"s":0,"pts":{pts},"pv":7}}"#)
 }
 
+/// `{"ts","s","vts"}`: device clock ↔ scene-video time (µs since the stream's first
+/// frame), sent beside each `pts` packet.
+pub fn vts(ts: u64, vts_us: u64) -> String {
+    format!(r#"{{"ts":{ts},"s":0,"vts":{vts_us}}}"#)
+}
+
 fn r4(v: f64) -> f64 {
     (v * 10_000.0).round() / 10_000.0
 }
