@@ -78,6 +78,8 @@ pub struct ControlState {
     pub debug: Option<Arc<dyn DebugControl>>,
     /// The idle timeout, the accept back-off and the wait for a mode change run on it.
     pub clock: SharedClock,
+    /// The glasses' REST side (status, calibration); None when there is none.
+    pub glasses: Option<Arc<crate::gaze::tobii_rest::monitor::RestMonitor>>,
 }
 
 /// The bound socket, before any runtime exists: `dgui run` binds it before starting the RT
@@ -269,8 +271,21 @@ pub async fn answer(line: &str, state: &ControlState, who: &str) -> String {
         Err(e) => proto::error_reply(&e),
         Ok(Request::Status) => {
             let s = Snapshot::read(&state.health, &state.vision);
-            serde_json::to_string(&StatusReply::new(&s)).unwrap_or_default()
+            let mut reply = StatusReply::new(&s);
+            reply.glasses_rest = state.glasses.as_ref().map(|g| g.report());
+            serde_json::to_string(&reply).unwrap_or_default()
         }
+        Ok(Request::Calibrate) => match &state.glasses {
+            None => proto::error_reply("this service has no glasses REST client"),
+            Some(g) => {
+                tracing::info!("control: calibrate from {who}");
+                let g = g.clone();
+                match tokio::task::spawn_blocking(move || g.calibrate()).await {
+                    Ok(o) => super::glasses_rest::calibrate_reply(&o),
+                    Err(e) => proto::error_reply(&format!("internal: {e}")),
+                }
+            }
+        },
         Ok(Request::Command { name, action }) => {
             let before = state.health.mode();
             if let Err(e) = state.commands.send(action) {

@@ -2,6 +2,7 @@
 
 pub mod clock_wait;
 pub mod control;
+pub mod glasses_rest;
 pub mod logging;
 pub mod notify;
 pub mod run;

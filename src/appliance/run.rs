@@ -159,6 +159,7 @@ pub fn run(
         ping_period: ping.map(rt_dur),
     };
     let t_stop = std::cell::Cell::new(None::<Instant>);
+    let glasses_rest = super::glasses_rest::start(&cfg);
     let end = runtime.block_on(async {
         let (sd_tx, sd_rx) = watch::channel(false);
         let host = Arc::new(crate::contract::host_requests::HostRequests::default());
@@ -169,6 +170,7 @@ pub fn run(
             host: host.clone(),
             debug,
             clock: opts.clock.clone(),
+            glasses: glasses_rest.clone(),
         };
         let mut tasks = vec![(
             "control",

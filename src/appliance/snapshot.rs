@@ -183,6 +183,9 @@ pub struct StatusReply<'a> {
     /// The last autonomous move (home, macro step): running, arrived, interrupted, …
     pub auto: &'a str,
     pub tcp_m: [f64; 3],
+    /// The glasses' REST side: reachable, status, battery, storage, gaze rate, last
+    /// calibration (null when the service has no REST client).
+    pub glasses_rest: Option<crate::gaze::tobii_rest::monitor::RestReport>,
 }
 
 impl<'a> StatusReply<'a> {
@@ -211,6 +214,7 @@ impl<'a> StatusReply<'a> {
             speed: s.speed.name(),
             auto: s.auto.name(),
             tcp_m: s.tcp,
+            glasses_rest: None,
         }
     }
 }

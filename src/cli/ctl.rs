@@ -100,8 +100,11 @@ pub enum RequestError {
 /// One request line, one reply line.
 pub fn request(socket: &std::path::Path, line: &str) -> Result<String, RequestError> {
     let mut s = UnixStream::connect(socket).map_err(RequestError::Connect)?;
+    // A calibration takes as long as the user needs to find the target (bounded by the
+    // service at 30 s); everything else answers at once.
+    let wait = if line.trim() == "calibrate" { 45 } else { 5 };
     let timeouts = s
-        .set_read_timeout(Some(Duration::from_secs(5)))
+        .set_read_timeout(Some(Duration::from_secs(wait)))
         .and_then(|_| s.set_write_timeout(Some(Duration::from_secs(5))));
     timeouts.map_err(RequestError::Connect)?;
     s.write_all(format!("{line}\n").as_bytes())

@@ -26,7 +26,7 @@ pub const COMMANDS: [(&str, Action); 12] = [
 pub const HELP: &str =
     "status | arm | disarm | pause | resume | estop | reset-estop | home | stop | \
 speed-slow | speed-normal | speed-fast | speed-toggle | user [NAME] | macro NAME | \
-macro-record NAME | macro-point | macro-save | macro-cancel";
+macro-record NAME | macro-point | macro-save | macro-cancel | calibrate";
 
 /// Requests the vision side answers (it owns the pipeline, the profile and the macros).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -43,9 +43,14 @@ pub enum HostRequest {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Request {
     Status,
-    Command { name: &'static str, action: Action },
+    Command {
+        name: &'static str,
+        action: Action,
+    },
     Host(HostRequest),
     Debug(String),
+    /// Run the glasses' own calibration (the user looks at the calibration target).
+    Calibrate,
 }
 
 /// A user or macro name: what a file stem may safely be.
@@ -110,7 +115,7 @@ pub fn parse_request(line: &str) -> Result<Request, String> {
     let known = COMMANDS.iter().any(|(n, _)| *n == word)
         || matches!(
             word,
-            "status" | "macro-point" | "macro-save" | "macro-cancel"
+            "status" | "macro-point" | "macro-save" | "macro-cancel" | "calibrate"
         );
     if !known {
         return Err(format!("unknown command '{}' ({HELP})", shown(word)));
@@ -120,6 +125,7 @@ pub fn parse_request(line: &str) -> Result<Request, String> {
     }
     match word {
         "status" => return Ok(Request::Status),
+        "calibrate" => return Ok(Request::Calibrate),
         "macro-point" => return Ok(Request::Host(HostRequest::MacroPoint)),
         "macro-save" => return Ok(Request::Host(HostRequest::SaveMacro)),
         "macro-cancel" => return Ok(Request::Host(HostRequest::CancelMacro)),
@@ -179,6 +185,8 @@ mod tests {
     #[test]
     fn parses_every_command_and_refuses_the_rest() {
         assert_eq!(parse_request("status\n"), Ok(Request::Status));
+        assert_eq!(parse_request("calibrate"), Ok(Request::Calibrate));
+        assert!(parse_request("calibrate now").is_err());
         assert_eq!(
             parse_request("  arm "),
             Ok(Request::Command {

@@ -82,10 +82,17 @@ fn id_of(v: &Value, key: &str) -> Option<String> {
 
 /// The id of the first item whose `info_key.Name` is `name` (and, for participants, whose
 /// project matches).
-fn find_named(list: &Value, info_key: &str, name: &str, id_key: &str, filter: Option<(&str, &str)>) -> Option<String> {
+fn find_named(
+    list: &Value,
+    info_key: &str,
+    name: &str,
+    id_key: &str,
+    filter: Option<(&str, &str)>,
+) -> Option<String> {
     list.as_array()?.iter().find_map(|item| {
         let named = item.get(info_key)?.get("Name")?.as_str()? == name;
-        let in_scope = filter.is_none_or(|(k, want)| item.get(k).and_then(Value::as_str) == Some(want));
+        let in_scope =
+            filter.is_none_or(|(k, want)| item.get(k).and_then(Value::as_str) == Some(want));
         (named && in_scope).then(|| id_of(item, id_key)).flatten()
     })
 }
@@ -171,7 +178,13 @@ impl Flow {
                 None => self.done(Verdict::Error, missing("pr_id"), None),
             },
             Stage::ListParticipants { project } => {
-                match find_named(&v, "pa_info", PARTICIPANT, "pa_id", Some(("pa_project", &project))) {
+                match find_named(
+                    &v,
+                    "pa_info",
+                    PARTICIPANT,
+                    "pa_id",
+                    Some(("pa_project", &project)),
+                ) {
                     Some(id) => {
                         self.participant = Some(id);
                         self.create_calibration()
@@ -197,7 +210,10 @@ impl Flow {
             Stage::CreateCalibration => match id_of(&v, "ca_id") {
                 Some(id) => {
                     self.stage = Stage::Start { id: id.clone() };
-                    Action::Call(Call::post(format!("/api/calibrations/{id}/start"), json!({})))
+                    Action::Call(Call::post(
+                        format!("/api/calibrations/{id}/start"),
+                        json!({}),
+                    ))
                 }
                 None => self.done(Verdict::Error, missing("ca_id"), None),
             },
@@ -257,56 +273,101 @@ mod tests {
     }
 
     fn start() -> Flow {
-        Flow::new(ms(0), Duration::from_millis(10_000), Duration::from_millis(500)).0
+        Flow::new(
+            ms(0),
+            Duration::from_millis(10_000),
+            Duration::from_millis(500),
+        )
+        .0
     }
 
     #[test]
     fn reuses_project_and_participant_then_polls_until_calibrated() {
         let mut f = start();
         let projects = json!([{"pr_id": "p0", "pr_info": {"Name": "other"}}, {"pr_id": "p1", "pr_info": {"Name": PROJECT}}]);
-        assert_eq!(f.step(Ok(projects), ms(1)), Action::Call(Call::get("/api/participants")));
+        assert_eq!(
+            f.step(Ok(projects), ms(1)),
+            Action::Call(Call::get("/api/participants"))
+        );
         let parts = json!([{"pa_id": "x", "pa_project": "p0", "pa_info": {"Name": PARTICIPANT}}, {"pa_id": "u1", "pa_project": "p1", "pa_info": {"Name": PARTICIPANT}}]);
-        let Action::Call(c) = f.step(Ok(parts), ms(2)) else { panic!() };
+        let Action::Call(c) = f.step(Ok(parts), ms(2)) else {
+            panic!()
+        };
         assert_eq!(c.path, "/api/calibrations");
         assert_eq!(c.body.as_ref().unwrap()["ca_participant"], "u1");
         assert_eq!(c.body.as_ref().unwrap()["ca_project"], "p1");
-        let Action::Call(c) = f.step(Ok(json!({"ca_id": "c9"})), ms(3)) else { panic!() };
-        assert_eq!((c.method, c.path.as_str()), ("POST", "/api/calibrations/c9/start"));
-        let Action::Call(c) = f.step(Ok(json!({})), ms(4)) else { panic!() };
+        let Action::Call(c) = f.step(Ok(json!({"ca_id": "c9"})), ms(3)) else {
+            panic!()
+        };
+        assert_eq!(
+            (c.method, c.path.as_str()),
+            ("POST", "/api/calibrations/c9/start")
+        );
+        let Action::Call(c) = f.step(Ok(json!({})), ms(4)) else {
+            panic!()
+        };
         assert_eq!(c.path, "/api/calibrations/c9/status");
         let a = f.step(Ok(json!({"ca_state": "calibrating"})), ms(5));
-        assert_eq!(a, Action::CallAt(ms(505), Call::get("/api/calibrations/c9/status")));
-        let Action::Done(o) = f.step(Ok(json!({"ca_state": "calibrated"})), ms(510)) else { panic!() };
-        assert_eq!((o.verdict, o.polls, o.calibration_id.as_deref()), (Verdict::Calibrated, 2, Some("c9")));
+        assert_eq!(
+            a,
+            Action::CallAt(ms(505), Call::get("/api/calibrations/c9/status"))
+        );
+        let Action::Done(o) = f.step(Ok(json!({"ca_state": "calibrated"})), ms(510)) else {
+            panic!()
+        };
+        assert_eq!(
+            (o.verdict, o.polls, o.calibration_id.as_deref()),
+            (Verdict::Calibrated, 2, Some("c9"))
+        );
     }
 
     #[test]
     fn creates_what_is_missing_and_reports_failure_and_timeouts() {
         let mut f = start();
-        let Action::Call(c) = f.step(Ok(json!([])), ms(1)) else { panic!() };
+        let Action::Call(c) = f.step(Ok(json!([])), ms(1)) else {
+            panic!()
+        };
         assert_eq!((c.method, c.path.as_str()), ("POST", "/api/projects"));
-        let Action::Call(c) = f.step(Ok(json!({"pr_id": "p"})), ms(2)) else { panic!() };
+        let Action::Call(c) = f.step(Ok(json!({"pr_id": "p"})), ms(2)) else {
+            panic!()
+        };
         assert_eq!(c.path, "/api/participants");
-        let Action::Call(c) = f.step(Ok(json!([])), ms(3)) else { panic!() };
-        assert_eq!((c.method, c.body.unwrap()["pa_project"].as_str()), ("POST", Some("p")));
+        let Action::Call(c) = f.step(Ok(json!([])), ms(3)) else {
+            panic!()
+        };
+        assert_eq!(
+            (c.method, c.body.unwrap()["pa_project"].as_str()),
+            ("POST", Some("p"))
+        );
         f.step(Ok(json!({"pa_id": "u"})), ms(4));
         f.step(Ok(json!({"ca_id": "c"})), ms(5));
         f.step(Ok(json!({})), ms(6));
         let mut g = f.clone();
-        let Action::Done(o) = f.step(Ok(json!({"ca_state": "failed"})), ms(7)) else { panic!() };
+        let Action::Done(o) = f.step(Ok(json!({"ca_state": "failed"})), ms(7)) else {
+            panic!()
+        };
         assert_eq!(o.verdict, Verdict::Failed);
-        let Action::Done(o) = g.step(Ok(json!({"ca_state": "calibrating"})), ms(10_000)) else { panic!() };
+        let Action::Done(o) = g.step(Ok(json!({"ca_state": "calibrating"})), ms(10_000)) else {
+            panic!()
+        };
         assert_eq!(o.verdict, Verdict::TimedOut);
     }
 
     #[test]
     fn network_errors_and_missing_fields_end_the_flow_as_errors() {
         let mut f = start();
-        let Action::Done(o) = f.step(Err("connect refused".into()), ms(1)) else { panic!() };
-        assert_eq!((o.verdict, o.detail.as_str()), (Verdict::Error, "connect refused"));
+        let Action::Done(o) = f.step(Err("connect refused".into()), ms(1)) else {
+            panic!()
+        };
+        assert_eq!(
+            (o.verdict, o.detail.as_str()),
+            (Verdict::Error, "connect refused")
+        );
         let mut f = start();
         f.step(Ok(json!([])), ms(1));
-        let Action::Done(o) = f.step(Ok(json!({"nope": 1})), ms(2)) else { panic!() };
+        let Action::Done(o) = f.step(Ok(json!({"nope": 1})), ms(2)) else {
+            panic!()
+        };
         assert_eq!(o.verdict, Verdict::Error);
         assert!(o.detail.contains("pr_id"), "{}", o.detail);
     }

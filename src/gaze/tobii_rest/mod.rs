@@ -162,7 +162,10 @@ impl TobiiRest {
     /// Set the gaze rate, then read the configuration back: the glasses answer a rate they
     /// do not offer by keeping the old one, and only the read-back tells.
     pub fn set_et_freq(&self, hz: u32) -> anyhow::Result<SystemConf> {
-        self.call(&Call::post("/api/system/conf", json!({ "sys_et_freq": hz })))?;
+        self.call(&Call::post(
+            "/api/system/conf",
+            json!({ "sys_et_freq": hz }),
+        ))?;
         let conf = self.conf()?;
         anyhow::ensure!(
             conf.et_freq == hz,

@@ -146,7 +146,10 @@ impl RestState {
 
     fn new_id(st: &mut Store, prefix: &str) -> String {
         st.next_id += 1;
-        format!("{prefix}{:08x}-5ea1-4d00-9000-{:012x}", st.next_id, st.next_id)
+        format!(
+            "{prefix}{:08x}-5ea1-4d00-9000-{:012x}",
+            st.next_id, st.next_id
+        )
     }
 
     fn ca_state(&self, c: &Calibration, now: Instant) -> &'static str {
@@ -169,7 +172,10 @@ impl RestState {
 
     /// One request → (HTTP status, JSON body).
     pub fn handle(&self, method: &str, path: &str, body: &[u8], now: Instant) -> (u16, Value) {
-        self.stats.lock().unwrap_or_else(|e| e.into_inner()).requests += 1;
+        self.stats
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .requests += 1;
         let json_body = || -> Result<Value, String> {
             if body.iter().all(u8::is_ascii_whitespace) {
                 return Ok(Value::Null);
@@ -336,16 +342,27 @@ mod tests {
         let later = t + RtDuration::from_millis(1500);
         let (_, st) = s.handle("GET", &format!("/api/calibrations/{id}/status"), b"", later);
         assert_eq!(st["ca_state"], "calibrated");
-        assert_eq!(s.handle("GET", "/api/calibrations/nope/status", b"", t).0, 404);
+        assert_eq!(
+            s.handle("GET", "/api/calibrations/nope/status", b"", t).0,
+            404
+        );
         let bad = json!({"ca_project": "nope", "ca_participant": pa["pa_id"]}).to_string();
-        assert_eq!(s.handle("POST", "/api/calibrations", bad.as_bytes(), t).0, 400);
+        assert_eq!(
+            s.handle("POST", "/api/calibrations", bad.as_bytes(), t).0,
+            400
+        );
     }
 
     #[test]
     fn conf_changes_are_validated_whole_before_any_applies() {
         let s = state();
         let t = Instant::from_millis(0);
-        let (c, _) = s.handle("POST", "/api/system/conf", br#"{"sys_et_freq":100,"sys_sc_fps":30}"#, t);
+        let (c, _) = s.handle(
+            "POST",
+            "/api/system/conf",
+            br#"{"sys_et_freq":100,"sys_sc_fps":30}"#,
+            t,
+        );
         assert_eq!(c, 400);
         assert_eq!(s.et_freq.load(Ordering::Relaxed), 50);
         let (c, v) = s.handle("POST", "/api/system/conf/", br#"{"sys_et_freq":100}"#, t);

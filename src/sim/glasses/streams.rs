@@ -152,11 +152,11 @@ pub(super) fn start_streaming_encoder(
             st.frames_encoded += 1;
             // The encoder numbers pictures consecutively; after frames were skipped (the
             // simulator fell behind) PTS no longer follows capture time, so re-anchor.
+            let first = *first_pts.get_or_insert(au.pts);
             let skipped = last_index.is_some_and(|l| index != l + 1);
             last_index = Some(index);
             if (index % sync_every == 0 || skipped) && !data_peers.is_empty() {
                 st.sync_sent += s2.send(&data_peers, wire::sync(device_us, au.pts).as_bytes());
-                let first = *first_pts.get_or_insert(au.pts);
                 let video_us = (au.pts.wrapping_sub(first) & dgui_wire::mpegts::PTS_MASK) * 100 / 9;
                 st.vts_sent += s2.send(&data_peers, wire::vts(device_us, video_us).as_bytes());
             }
