@@ -216,3 +216,63 @@ fn ending_a_stream_sends_op_stop_for_each_keepalive() {
     }
     assert!(late.iter().all(|l| !l.contains("\"start\"")), "{late:?}");
 }
+
+fn sim_glasses_cli(ip: &str, extra: &[&str]) -> Kill {
+    let k = Kill(
+        Command::new(env!("CARGO_BIN_EXE_dgui"))
+            .args(["sim-glasses", "--listen", ip, "--video", "none"])
+            .args(["--duration", "120", "--calibration-ms", "600"])
+            .args(extra)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    wait_for_tcp(SocketAddr::new(ip.parse().unwrap(), 80), 20_000);
+    k
+}
+
+fn dgui_tobii(ip: &str, args: &[&str]) -> (Option<i32>, serde_json::Value) {
+    let out = Command::new(env!("CARGO_BIN_EXE_dgui"))
+        .args(["tobii", "--address", ip])
+        .args(args)
+        .output()
+        .unwrap();
+    let v = serde_json::from_slice(&out.stdout).unwrap_or(serde_json::Value::Null);
+    (out.status.code(), v)
+}
+
+#[test]
+fn dgui_tobii_cli_reports_status_sets_rate_and_tells_calibrated_from_failed() {
+    let _good = sim_glasses_cli("127.0.5.8", &[]);
+    let _bad = sim_glasses_cli("127.0.5.3", &["--calibration-fails"]);
+    let (code, v) = dgui_tobii("127.0.5.8", &["status"]);
+    assert_eq!(code, Some(0), "{v}");
+    assert_eq!(v["status"]["status"], "ok");
+    assert_eq!(v["conf"]["et_freq"], 50);
+    let (code, v) = dgui_tobii("127.0.5.8", &["rate", "100"]);
+    assert_eq!(
+        (code, &v["conf"]["et_freq"]),
+        (Some(0), &serde_json::json!(100))
+    );
+    assert_eq!(
+        dgui_tobii("127.0.5.8", &["status"]).1["conf"]["et_freq"],
+        100
+    );
+    let (code, v) = dgui_tobii("127.0.5.8", &["calibrate"]);
+    assert_eq!(
+        (code, &v["calibration"]["verdict"]),
+        (Some(0), &serde_json::json!("calibrated")),
+        "{v}"
+    );
+    let (code, v) = dgui_tobii("127.0.5.3", &["calibrate"]);
+    assert_eq!(
+        (code, &v["calibration"]["verdict"]),
+        (Some(1), &serde_json::json!("failed")),
+        "{v}"
+    );
+    assert_eq!(v["calibration"]["detail"], "failed");
+    // Nothing at 127.0.5.9: unreachable is its own exit status.
+    assert_eq!(dgui_tobii("127.0.5.9", &["status"]).0, Some(3));
+    assert_eq!(dgui_tobii("127.0.5.9", &["calibrate"]).0, Some(3));
+}

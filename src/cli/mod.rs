@@ -17,6 +17,7 @@ pub mod run;
 pub mod sim;
 pub mod sim_glasses;
 pub mod sim_robot;
+pub mod tobii;
 pub mod wiring;
 
 #[derive(Parser, Debug)]
@@ -44,6 +45,8 @@ pub enum Command {
     SimRobot(sim_robot::Args),
     /// Simulated Tobii Pro Glasses 2 (gaze JSON + scene video).
     SimGlasses(sim_glasses::Args),
+    /// Tobii Pro Glasses 2 REST without the service: status, rate, calibrate.
+    Tobii(tobii::Args),
     /// The interface at true size for printing (PNG, SVG or PDF).
     PrintLayout(print_layout::Args),
     /// Detect markers and zones in an image (setup tool).
@@ -99,6 +102,7 @@ fn dispatch(c: Command) -> anyhow::Result<ExitCode> {
         Command::Ctl(a) => ctl::main(a),
         Command::SimRobot(a) => sim_robot::main(a),
         Command::SimGlasses(a) => sim_glasses::main(a),
+        Command::Tobii(a) => tobii::main(a),
         Command::PrintLayout(a) => print_layout::main(a),
         Command::Inspect(a) => inspect::main(a),
         Command::RenderTestFrame(a) => render_test_frame::main(a),
@@ -115,6 +119,7 @@ fn command_name(c: &Command) -> &'static str {
         Command::Ctl(_) => "ctl",
         Command::SimRobot(_) => "sim-robot",
         Command::SimGlasses(_) => "sim-glasses",
+        Command::Tobii(_) => "tobii",
         Command::PrintLayout(_) => "print-layout",
         Command::Inspect(_) => "inspect",
         Command::RenderTestFrame(_) => "render-test-frame",
