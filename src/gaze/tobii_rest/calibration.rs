@@ -267,6 +267,45 @@ pub fn run(client: &TobiiRest, limit: Duration, poll_every: Duration) -> Outcome
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    fn reply() -> impl Strategy<Value = Result<Value, String>> {
+        prop_oneof![
+            Just(Err("timed out".to_string())),
+            Just(Ok(json!([]))),
+            Just(Ok(json!({"pr_id": "p"}))),
+            Just(Ok(json!({"pa_id": "u"}))),
+            Just(Ok(json!({"ca_id": "c"}))),
+            Just(Ok(json!({"ca_state": "calibrating"}))),
+            Just(Ok(json!({"ca_state": "calibrated"}))),
+            Just(Ok(json!({"ca_state": "failed"}))),
+            Just(Ok(json!({"ca_state": 7}))),
+            Just(Ok(json!(null))),
+            Just(Ok(json!([{"pr_id": 1, "pr_info": {"Name": PROJECT}}]))),
+        ]
+    }
+
+    proptest! {
+        /// Whatever the glasses answer, the flow ends, and never later than its deadline:
+        /// a calibration cannot hang the caregiver's command.
+        #[test]
+        fn calibration_always_ends_by_its_deadline(
+            steps in proptest::collection::vec((reply(), 0u64..3000), 1..200),
+        ) {
+            let limit = Duration::from_millis(10_000);
+            let (mut f, _) = Flow::new(ms(0), limit, Duration::from_millis(500));
+            let mut now = ms(0);
+            for (r, dt) in steps {
+                now += Duration::from_millis(dt);
+                match f.step(r, now) {
+                    Action::Done(_) => break,
+                    Action::CallAt(at, _) => prop_assert!(at <= ms(10_000)),
+                    Action::Call(_) => {}
+                }
+                prop_assert!(now < ms(10_000), "still running past the deadline");
+            }
+        }
+    }
 
     fn ms(v: u64) -> Instant {
         Instant::from_millis(v)

@@ -1,5 +1,5 @@
 //! Just enough HTTP/1.1 for the glasses' JSON API: one request per connection
-//! (`Connection: close`), bodies by `Content-Length` (or to the end of the stream), every
+//! (`Connection: close`), bodies by `Content-Length`, chunked, or to the end of the stream; every
 //! step bounded by a timeout and a size cap. Parsing is pure and shared with the simulated
 //! glasses' server.
 
@@ -98,11 +98,14 @@ pub fn read_message(r: &mut impl Read, to_eof: bool) -> std::io::Result<(Head, V
     let head = parse_head(&buf[..end - 4]).map_err(bad)?;
     let mut body = buf.split_off(end);
     let len = head.content_length().map_err(bad)?;
-    if head
-        .header("transfer-encoding")
-        .is_some_and(|v| !v.eq_ignore_ascii_case("identity"))
-    {
-        return Err(bad("chunked bodies are not supported".into()));
+    match head.header("transfer-encoding") {
+        None => {}
+        Some(v) if v.eq_ignore_ascii_case("identity") => {}
+        Some(v) if v.eq_ignore_ascii_case("chunked") => {
+            let body = read_chunked(r, body).map_err(bad)?;
+            return Ok((head, body));
+        }
+        Some(v) => return Err(bad(format!("transfer encoding {v:?}"))),
     }
     match len {
         Some(n) if n > MAX_MESSAGE => return Err(bad(format!("body of {n} bytes"))),
@@ -129,6 +132,51 @@ pub fn read_message(r: &mut impl Read, to_eof: bool) -> std::io::Result<(Head, V
         None => body.clear(),
     }
     Ok((head, body))
+}
+
+/// Decode a chunked body (`have` holds what was read past the head), capped at
+/// [`MAX_MESSAGE`]; trailers are skipped.
+fn read_chunked(r: &mut impl Read, mut have: Vec<u8>) -> Result<Vec<u8>, String> {
+    let mut out = Vec::new();
+    let mut chunk = [0u8; 4096];
+    let mut more = |have: &mut Vec<u8>| -> Result<(), String> {
+        let n = r.read(&mut chunk).map_err(|e| e.to_string())?;
+        if n == 0 {
+            return Err("connection closed inside a chunked body".into());
+        }
+        have.extend_from_slice(&chunk[..n]);
+        if have.len() > MAX_MESSAGE + 64 {
+            return Err("chunked body too long".into());
+        }
+        Ok(())
+    };
+    loop {
+        let line_end = loop {
+            if let Some(i) = have.windows(2).position(|w| w == b"\r\n") {
+                break i;
+            }
+            more(&mut have)?;
+        };
+        let line = std::str::from_utf8(&have[..line_end]).map_err(|_| "bad chunk size")?;
+        let size_hex = line.split(';').next().unwrap_or("").trim();
+        let size = usize::from_str_radix(size_hex, 16)
+            .map_err(|_| format!("bad chunk size {size_hex:?}"))?;
+        if size > MAX_MESSAGE || out.len() + size > MAX_MESSAGE {
+            return Err("chunked body too long".into());
+        }
+        have.drain(..line_end + 2);
+        if size == 0 {
+            return Ok(out);
+        }
+        while have.len() < size + 2 {
+            more(&mut have)?;
+        }
+        if &have[size..size + 2] != b"\r\n" {
+            return Err("chunk not followed by CRLF".into());
+        }
+        out.extend_from_slice(&have[..size]);
+        have.drain(..size + 2);
+    }
 }
 
 /// One JSON request to `addr`, at most `timeout` per connect, write and read.
@@ -174,6 +222,30 @@ pub fn json_request(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Whatever the network sends, the reader answers (a message or an error) and
+        /// never panics or reads past its cap.
+        #[test]
+        fn malformed_http_never_panics(
+            head in proptest::collection::vec(any::<u8>(), 0..300),
+            tail in proptest::collection::vec(any::<u8>(), 0..300),
+            chunked in any::<bool>(),
+        ) {
+            let mut raw = b"HTTP/1.1 200 OK\r\n".to_vec();
+            if chunked {
+                raw.extend_from_slice(b"Transfer-Encoding: chunked\r\n");
+            }
+            raw.extend_from_slice(&head);
+            raw.extend_from_slice(b"\r\n\r\n");
+            raw.extend_from_slice(&tail);
+            if let Ok((_, body)) = read_message(&mut &raw[..], true) {
+                prop_assert!(body.len() <= raw.len());
+            }
+            let _ = read_message(&mut &head[..], false);
+        }
+    }
 
     #[test]
     fn reads_a_response_by_length_and_to_eof() {
@@ -181,6 +253,9 @@ mod tests {
         let (h, b) = read_message(&mut &raw[..], true).unwrap();
         assert_eq!(h.start[1], "200");
         assert_eq!(h.header("content-type"), Some("application/json"));
+        assert_eq!(b, b"{\"a\":1}");
+        let raw = b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n4;x=1\r\n{\"a\"\r\n3\r\n:1}\r\n0\r\n\r\n";
+        let (_, b) = read_message(&mut &raw[..], true).unwrap();
         assert_eq!(b, b"{\"a\":1}");
         let raw = b"HTTP/1.0 200 OK\r\n\r\n[1,2]";
         let (_, b) = read_message(&mut &raw[..], true).unwrap();
@@ -195,7 +270,10 @@ mod tests {
             b"HTTP/1.1 200 OK\r\nContent-Length: 99999999999\r\n\r\n",
             b"HTTP/1.1 200 OK\r\nno colon\r\n\r\n",
             b"HTTP/1.1 200",
-            b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n",
+            b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\nzz\r\n{}\r\n0\r\n\r\n",
+            b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n2\r\n{}xx0\r\n\r\n",
+            b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n",
+            b"HTTP/1.1 200 OK\r\nTransfer-Encoding: gzip\r\n\r\n",
         ] {
             assert!(read_message(&mut &raw[..], true).is_err(), "{raw:?}");
         }

@@ -145,7 +145,8 @@ fn poll_loop(s: &Shared, every: Duration) {
                     );
                     // (Re)connected: the glasses forget nothing on their own, but they may
                     // have been reconfigured by other software meanwhile.
-                    if let Some(hz) = s.want_hz {
+                    let have = s.client.conf().ok().map(|c| c.et_freq);
+                    if let Some(hz) = s.want_hz.filter(|hz| have != Some(*hz)) {
                         match s.client.set_et_freq(hz) {
                             Ok(c) => {
                                 tracing::info!("glasses {addr}: sys_et_freq {} Hz", c.et_freq);
@@ -153,6 +154,8 @@ fn poll_loop(s: &Shared, every: Duration) {
                             }
                             Err(e) => error = Some(format!("setting sys_et_freq {hz}: {e:#}")),
                         }
+                    } else {
+                        et = have;
                     }
                 }
                 if et.is_none() {

@@ -320,6 +320,36 @@ pub fn serve(l: TcpListener, state: Arc<RestState>, stop: Arc<AtomicBool>, gone:
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Any request gets an HTTP status and a JSON body, never a panic; the state stays
+        /// answerable.
+        #[test]
+        fn any_request_gets_a_json_answer(
+            method in prop_oneof![
+                Just("GET".to_string()),
+                Just("POST".to_string()),
+                "[A-Z]{0,6}",
+            ],
+            path in prop_oneof![
+                Just("/api/system/conf".to_string()),
+                Just("/api/calibrations".to_string()),
+                Just("/api/participants".to_string()),
+                "/api/calibrations/[a-z0-9-]{0,12}/(start|status|x)",
+                "/[ -~]{0,40}",
+            ],
+            body in proptest::collection::vec(any::<u8>(), 0..120),
+        ) {
+            let s = state();
+            let t = Instant::from_millis(5);
+            let (code, v) = s.handle(&method, &path, &body, t);
+            prop_assert!([200, 400, 404].contains(&code));
+            prop_assert!(code == 200 || v.get("error").is_some());
+            prop_assert!(ET_FREQUENCIES.contains(&s.et_freq.load(Ordering::Relaxed)));
+            prop_assert_eq!(s.handle("GET", "/api/system/status", b"", t).0, 200);
+        }
+    }
 
     fn state() -> RestState {
         RestState::new(RestSettings::default(), Arc::new(AtomicU32::new(50)), 25)
