@@ -150,9 +150,10 @@ pub(super) fn start_streaming_encoder(
                 s2.fanout.publish(&Arc::new(au.clone()));
             }
             st.frames_encoded += 1;
+            // `vts` counts video time from the first frame the encoder produced.
+            let first = *first_pts.get_or_insert(au.pts);
             // The encoder numbers pictures consecutively; after frames were skipped (the
             // simulator fell behind) PTS no longer follows capture time, so re-anchor.
-            let first = *first_pts.get_or_insert(au.pts);
             let skipped = last_index.is_some_and(|l| index != l + 1);
             last_index = Some(index);
             if (index % sync_every == 0 || skipped) && !data_peers.is_empty() {
