@@ -78,6 +78,9 @@ fn stock_tobii_client_reads_status_gaze_pts_vts_and_calibrates_against_sim_glass
     // pts and vts packets pair the same device time with the same frame.
     assert_eq!(seen["pts"]["ts"], seen["vts"]["ts"], "{seen}");
     assert_eq!(seen["pc_left"]["eye"], "left");
+    // Scene video as MPEG-TS to the stock client's own video keep-alive.
+    assert_eq!(seen["video_datagrams"], 20);
+    assert_eq!(seen["video_ts_packets_ok"], true, "{seen}");
     assert_eq!(seen["et_freq_after_set"], 100);
     assert_eq!(seen["calibrated"], true, "{seen}\n{stderr}");
     assert_eq!(seen["project_listed"], true);

@@ -10,7 +10,7 @@ import time
 from tobiiglassesctrl import TobiiGlassesController
 
 address = sys.argv[1]
-t = TobiiGlassesController(address, video_scene=False, timeout=5)
+t = TobiiGlassesController(address, video_scene=True, timeout=5)
 logging.getLogger().setLevel(logging.WARNING)
 seen = {"status": t.get_status()["sys_status"], "battery": t.get_battery_status()}
 seen["storage"] = t.get_storage_status()
@@ -23,6 +23,11 @@ while time.monotonic() < deadline:
         break
     time.sleep(0.1)
 d = t.get_data()
+# The client asks for scene video (its own keep-alive, key "<uuid>_video") but leaves the
+# socket to the application: read some of what arrives there.
+video = [t.video_socket.recvfrom(2048)[0] for _ in range(20)]
+seen["video_datagrams"] = len(video)
+seen["video_ts_packets_ok"] = all(len(v) % 188 == 0 and v[0::188] == b"G" * (len(v) // 188) for v in video)
 seen["gp"] = d["gp"]
 seen["pts"] = d["pts"]
 seen["vts"] = d["vts"]

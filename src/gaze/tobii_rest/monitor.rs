@@ -118,11 +118,11 @@ impl RestMonitor {
 }
 
 impl Drop for RestMonitor {
+    /// Tells the thread to stop but does not wait: a request in flight may take its whole
+    /// timeout, and a stopping service must not wait on its glasses.
     fn drop(&mut self) {
         self.shared.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+        drop(self.thread.take());
     }
 }
 
