@@ -133,7 +133,7 @@ pub fn explain(socket: &std::path::Path, e: &RequestError) -> String {
         },
         RequestError::Send(e) => format!("connected to {p}, but the request could not be sent: {e}"),
         RequestError::Reply(e) if matches!(e.kind(), K::WouldBlock | K::TimedOut) => {
-            format!("connected to {p}, but the service did not answer within 5 s (is it hung?)")
+            format!("connected to {p}, but the service did not answer in time (5 s; 45 s for calibrate): is it hung?")
         }
         RequestError::Reply(e) => format!("connected to {p}, but the reply was lost: {e}"),
         RequestError::NoReply => format!("the service on {p} closed the connection without answering"),
