@@ -279,3 +279,47 @@ fn dgui_tobii_cli_reports_status_sets_rate_and_tells_calibrated_from_failed() {
     assert_eq!(dgui_tobii("127.0.5.9", &["status"]).0, Some(3));
     assert_eq!(dgui_tobii("127.0.5.9", &["calibrate"]).0, Some(3));
 }
+
+#[test]
+fn gaze_rate_set_over_rest_changes_the_stream_dgui_receives() {
+    use dgui::gaze::tobii_rest::TobiiRest;
+    use dgui::gaze::{GazeEvent, GazeSource, Next};
+    let ip = IpAddr::V4(Ipv4Addr::new(127, 0, 5, 10));
+    let _sim = SimGlasses::spawn(
+        SimGlassesConfig {
+            listen: ip,
+            video: SimVideo::None,
+            rest_port: Some(80),
+            extras: false,
+            ..SimGlassesConfig::default()
+        },
+        Box::new(dgui::sim::glasses::ArucoFrames::default_layout(640, 360).unwrap()),
+        Box::new(ScriptedGaze::fixed(0.5, 0.5)),
+    )
+    .unwrap();
+    let rest = TobiiRest::new(ip, 80);
+    assert_eq!(rest.conf().unwrap().et_freq, 50);
+    assert!(rest.set_et_freq(75).is_err(), "75 Hz is not offered");
+    assert_eq!(rest.set_et_freq(100).unwrap().et_freq, 100);
+    let mut client = TobiiGlasses::connect(&TobiiConfig {
+        address: ip,
+        video: VideoTransport::None,
+        ..TobiiConfig::default()
+    })
+    .unwrap();
+    let mut ts = Vec::new();
+    let end = Instant::now() + Duration::from_secs(20);
+    while ts.len() < 100 && Instant::now() < end {
+        if let Next::Event(GazeEvent::Gaze(g)) = client.next_event(Duration::from_millis(100)) {
+            ts.push(g.device_ts);
+        }
+    }
+    assert_eq!(ts.len(), 100);
+    // On the device clock, so exact whatever the load: samples every 10 ms (a sample the
+    // simulator had to skip leaves a gap of whole periods).
+    let gaps: Vec<u64> = ts.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(gaps.iter().all(|g| g % 10_000 == 0 && *g > 0), "{gaps:?}");
+    let mut sorted = gaps.clone();
+    sorted.sort();
+    assert_eq!(sorted[sorted.len() / 2], 10_000, "{gaps:?}");
+}
