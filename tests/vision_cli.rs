@@ -117,7 +117,7 @@ fn inspect_finds_the_rendered_plate_and_the_button_under_the_gaze() {
         "--image",
         frame.to_str().unwrap(),
     ]);
-    assert!(!ok && err.contains("bad.csv:1: header:"), "{err}");
+    assert!(!ok && err.contains("bad.csv:1:11: header:"), "{err}");
 }
 
 /// The file a caregiver knows is `dgui.toml`: every layout tool takes it and uses the

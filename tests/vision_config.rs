@@ -125,20 +125,20 @@ S1Y_+1,20,20,-20,-20,1,60,0,0,1,0,0,0,0,\n\
 A,28,28,-28,-28,77,-60,0,0,1,0,0,0,6,\n";
     let e = csv_errors(text);
     for want in [
-        "bad.csv:3: Button ID: unknown Joy axis 'S1Q'",
-        "bad.csv:4: y0: not a number: 'abc'",
-        "bad.csv:5: Parent ID: not a marker id: 'x7'",
-        "bad.csv:6: row: expected 14 columns, found 9",
-        "bad.csv:7: q1: rotation q1..q4 is zero",
-        "bad.csv:8: x0: zone of 'S1Y_+1' differs from line 2",
-        "bad.csv:9: marker: marker 77 is not in DICT_4X4_50",
+        "bad.csv:3:1: Button ID: unknown Joy axis 'S1Q'",
+        "bad.csv:4:11: y0: not a number: 'abc'",
+        "bad.csv:5:22: Parent ID: not a marker id: 'x7'",
+        "bad.csv:6:26: row: expected at least 12 columns (Button ID … q3), found 9",
+        "bad.csv:7:28: q1: rotation q1..q4 is zero",
+        "bad.csv:8:8: x0: zone of 'S1Y_+1' differs from line 2",
+        "bad.csv:9:17: Parent ID: marker 77 is not in DICT_4X4_50",
     ] {
         assert!(e.contains(want), "missing «{want}» in:\n{e}");
     }
     assert_eq!(e.lines().count(), 7, "{e}");
     let e = csv_errors("Button,x0\nS1Y_+1,1\n");
     assert!(
-        e.starts_with("bad.csv:1: header: expected 'Button ID,x0,"),
+        e.starts_with("bad.csv:1:1: header: expected 'Button ID,x0,"),
         "{e}"
     );
 }

@@ -1,5 +1,6 @@
-//! D-GUI buttons: what they do (a Joy axis with a sign, or a Joy button carrying an action),
-//! how they dwell, their gaze zone, and where they sit relative to their parent markers.
+//! D-GUI buttons: what they do (a Joy axis with a sign, a Joy button carrying an action, or
+//! an environment event), how they dwell, their gaze zone, and where they sit relative to
+//! their parent markers.
 
 use dgui_rt::intent::{Action, JoyAxis, JoyButton};
 use nalgebra::Isometry3;
@@ -11,6 +12,9 @@ pub enum ButtonAction {
     Axis { axis: JoyAxis, sign: f64 },
     /// One-shot: holds a Joy button while active and fires `action` on the rising edge.
     Button { button: JoyButton, action: Action },
+    /// Environment device (a lamp, a piano key): fires the button's `event` name on the
+    /// rising edge for the event outputs; never moves the arm nor touches the gripper.
+    Event,
 }
 
 /// Which dwell profile a button uses.
@@ -118,8 +122,11 @@ impl ButtonAction {
         ))
     }
 
+    /// The authors' Button ID: a Joy button or a Joy axis; an event button has none (its
+    /// own id is written instead).
     pub fn joy_name(&self) -> String {
         match *self {
+            ButtonAction::Event => String::new(),
             ButtonAction::Axis {
                 axis: axis @ (JoyAxis::TL | JoyAxis::TR),
                 sign,
@@ -138,9 +145,33 @@ impl ButtonAction {
                 action: Action::Arm | Action::ResetEStop | Action::Home | Action::Macro(_),
                 ..
             } => DwellKind::Deliberate,
-            ButtonAction::Button { .. } => DwellKind::Discrete,
+            ButtonAction::Button { .. } | ButtonAction::Event => DwellKind::Discrete,
         }
     }
+
+    /// How the authors' CSV reads a Button ID: a Joy name, or (`None`) an event button.
+    /// Ids written in the Joy axis syntax (`S1Q_+1`, `S1Y_+2`) are typos, not events.
+    pub fn from_csv_id(s: &str) -> Result<Option<Self>, String> {
+        match ButtonAction::from_joy_name(s) {
+            Ok(a) => Ok(Some(a)),
+            Err(m) if looks_like_axis(s) => Err(m),
+            Err(_) => Ok(None),
+        }
+    }
+
+    pub fn is_event(&self) -> bool {
+        matches!(self, ButtonAction::Event)
+    }
+}
+
+/// `NAME_+1`, `NAME_-1`, `NAME_2`, or a known axis before the last `_`.
+fn looks_like_axis(s: &str) -> bool {
+    let Some((axis, sign)) = s.trim().rsplit_once('_') else {
+        return false;
+    };
+    let digits = sign.strip_prefix(['+', '-']).unwrap_or(sign);
+    JoyAxis::from_name(axis).is_some()
+        || (!digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()))
 }
 
 /// Gaze zone: a rectangle in the button plane about the button centre, in metres, given as
@@ -213,6 +244,8 @@ pub struct Button {
     /// `action = "macro:NAME"`: which of the user's macros it starts (resolved against
     /// the profile when the interface is loaded with one).
     pub macro_name: Option<String>,
+    /// Event buttons (`ButtonAction::Event`) only: the event name the outputs receive.
+    pub event: Option<String>,
 }
 
 #[cfg(test)]
@@ -254,6 +287,20 @@ mod tests {
         for n in ["S1Y_+1", "S1X_-1", "TL", "TR", "A", "Start"] {
             assert_eq!(ButtonAction::from_joy_name(n).unwrap().joy_name(), n);
         }
+    }
+
+    #[test]
+    fn csv_ids_that_name_no_joy_input_are_events_unless_they_look_like_axes() {
+        assert_eq!(ButtonAction::from_csv_id("-12"), Ok(None));
+        assert_eq!(ButtonAction::from_csv_id("L"), Ok(None));
+        assert_eq!(ButtonAction::from_csv_id("lamp_on"), Ok(None));
+        assert!(ButtonAction::from_csv_id("S1Q_+1").is_err());
+        assert!(ButtonAction::from_csv_id("S1Y_+2").is_err());
+        assert!(matches!(
+            ButtonAction::from_csv_id("TR"),
+            Ok(Some(ButtonAction::Axis { .. }))
+        ));
+        assert_eq!(ButtonAction::Event.default_dwell(), DwellKind::Discrete);
     }
 
     #[test]

@@ -3,7 +3,9 @@
 
 pub mod button;
 pub mod camera;
+pub mod csv_cells;
 pub mod csv_layout;
+pub mod csv_write;
 pub mod diagnostic;
 pub mod event;
 pub mod layout;
@@ -31,6 +33,8 @@ pub struct VisionConfig {
     pub camera: CameraModel,
     pub profile: Profile,
     pub source: PathBuf,
+    /// What loading noticed but accepted (the CSV importer's summary warnings).
+    pub warnings: Vec<Diagnostic>,
 }
 
 impl VisionConfig {
@@ -38,17 +42,28 @@ impl VisionConfig {
     /// `.csv`: the authors' button map with default markers (DICT_4X4_50, 40 mm), the
     /// authors' camera calibration and the paper's profile.
     pub fn load(path: &Path) -> Result<Self, ConfigErrors> {
+        Self::load_with_markers(path, None)
+    }
+
+    /// As [`VisionConfig::load`]; a CSV given directly uses `markers` (the caller's
+    /// `--dictionary` / `--marker-mm`) instead of the defaults. A TOML layout has its own.
+    pub fn load_with_markers(
+        path: &Path,
+        markers: Option<MarkerSpec>,
+    ) -> Result<Self, ConfigErrors> {
         let file = path.display().to_string();
         let src = crate::diagnostic::read_text(path)
             .map_err(|e| ConfigErrors::one(Diagnostic::unreadable(path, &e)))?;
         match path.extension().and_then(|e| e.to_str()) {
             Some(e) if e.eq_ignore_ascii_case("csv") => {
-                let interface = csv_layout::parse(&file, &src, MarkerSpec::default())?;
+                let (interface, warnings) =
+                    csv_layout::parse_with_warnings(&file, &src, markers.unwrap_or_default())?;
                 Ok(VisionConfig {
                     interface,
                     camera: CameraModel::tobii_g2_1080p(),
                     profile: Profile::default(),
                     source: path.to_path_buf(),
+                    warnings,
                 })
             }
             _ => toml_layout::parse(path, &src),
@@ -73,6 +88,7 @@ impl VisionConfig {
                 camera,
                 profile,
                 source: layout.to_path_buf(),
+                warnings: vec![],
             }),
             _ => Err(errs),
         }

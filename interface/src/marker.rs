@@ -1,8 +1,10 @@
-//! Fiducial markers: which ArUco dictionary, and each marker's printed side length.
+//! Fiducial markers: which dictionary (every predefined ArUco dictionary and the AprilTag
+//! families OpenCV 4.6 ships), and each marker's printed side length.
 
 use std::collections::BTreeMap;
 
-/// OpenCV's predefined ArUco dictionaries (values are OpenCV's `PREDEFINED_DICTIONARY_NAME`).
+/// OpenCV's predefined dictionaries (values are OpenCV's `PREDEFINED_DICTIONARY_NAME`):
+/// ArUco 4×4 … 7×7 in 50 … 1000 ids, the original ArUco set, and the AprilTag families.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum ArucoDict {
     D4x4_50 = 0,
@@ -22,9 +24,13 @@ pub enum ArucoDict {
     D7x7_250 = 14,
     D7x7_1000 = 15,
     Original = 16,
+    April16h5 = 17,
+    April25h9 = 18,
+    April36h10 = 19,
+    April36h11 = 20,
 }
 
-const ALL: [(ArucoDict, &str); 17] = [
+const ALL: [(ArucoDict, &str); 21] = [
     (ArucoDict::D4x4_50, "DICT_4X4_50"),
     (ArucoDict::D4x4_100, "DICT_4X4_100"),
     (ArucoDict::D4x4_250, "DICT_4X4_250"),
@@ -42,6 +48,10 @@ const ALL: [(ArucoDict, &str); 17] = [
     (ArucoDict::D7x7_250, "DICT_7X7_250"),
     (ArucoDict::D7x7_1000, "DICT_7X7_1000"),
     (ArucoDict::Original, "DICT_ARUCO_ORIGINAL"),
+    (ArucoDict::April16h5, "DICT_APRILTAG_16h5"),
+    (ArucoDict::April25h9, "DICT_APRILTAG_25h9"),
+    (ArucoDict::April36h10, "DICT_APRILTAG_36h10"),
+    (ArucoDict::April36h11, "DICT_APRILTAG_36h11"),
 ];
 
 impl ArucoDict {
@@ -68,16 +78,27 @@ impl ArucoDict {
             4..=7 => 5,
             8..=11 => 6,
             12..=15 => 7,
-            _ => 5,
+            16 => 5,
+            17 => 4,
+            18 => 5,
+            _ => 6,
         }
+    }
+    pub fn is_apriltag(self) -> bool {
+        self as u8 >= ArucoDict::April16h5 as u8
     }
     /// Cells across the printed black square, border included.
     pub fn cells(self) -> u32 {
         self.bits() + 2
     }
     pub fn len(self) -> u32 {
+        // The AprilTag counts are the families' code lists as OpenCV 4.6 holds them.
         match self {
             ArucoDict::Original => 1024,
+            ArucoDict::April16h5 => 30,
+            ArucoDict::April25h9 => 35,
+            ArucoDict::April36h10 => 2320,
+            ArucoDict::April36h11 => 587,
             d => [50, 100, 250, 1000][(d as usize) % 4],
         }
     }
@@ -129,5 +150,14 @@ mod tests {
         assert_eq!(ArucoDict::D6x6_1000.len(), 1000);
         assert_eq!(ArucoDict::D4x4_250.cells(), 6);
         assert_eq!(ArucoDict::D7x7_100.bits(), 7);
+        assert_eq!(ArucoDict::April36h11.bits(), 6);
+        assert_eq!(ArucoDict::April16h5.bits(), 4);
+        assert_eq!(
+            ArucoDict::from_name("DICT_APRILTAG_36H11"),
+            Some(ArucoDict::April36h11)
+        );
+        for (i, n) in ArucoDict::names().enumerate() {
+            assert_eq!(ArucoDict::from_name(n).unwrap().opencv_id(), i as i32);
+        }
     }
 }

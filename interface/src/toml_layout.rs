@@ -12,11 +12,16 @@
 //! id = "left"                 # free name; `joy` defaults to it
 //! joy = "S1X_+1"              # Joy axis with sign, TL/TR, or a Joy button (A, B, …)
 //! action = "gripper_open"     # Joy buttons only; default from the Joy button
+//!                             # "event:lamp": an environment button (no `joy`), see below
 //! dwell = "continuous"        # discrete | continuous | deliberate; default from the action
 //! zone_mm = [28, 28, -28, -28]
 //! size_mm = 36
 //! parents = [{ marker = 0, position_mm = [0, -60, 0], rotation_wxyz = [1, 0, 0, 0] }]
 //! ```
+//! An event button (`action = "event:NAME"`) drives no Joy input: on its rising edge the
+//! vision side names it in `GazeOutput::fired_events` for the event outputs; its dwell is
+//! discrete unless `dwell` says otherwise, and it never moves the arm.
+//!
 //! `buttons_csv = "ojoy.csv"` takes the buttons from an authors' CSV instead (relative paths
 //! are relative to this file).
 
@@ -109,6 +114,7 @@ pub fn parse(path: &Path, src: &str) -> Result<VisionConfig, ConfigErrors> {
 
     let had_errors = ctx.has_errors();
     let mut errs = ctx.into_errors();
+    let mut warnings = vec![];
     let camera =
         camera.and_then(|c| resolve(c, &file, "camera", &mut errs, CameraModel::from_toml_file));
     let profile =
@@ -116,13 +122,19 @@ pub fn parse(path: &Path, src: &str) -> Result<VisionConfig, ConfigErrors> {
     let interface = match (markers, csv) {
         (None, _) => None,
         (Some(markers), Some((p, line))) => match crate::diagnostic::read_text(&p) {
-            Ok(s) => match super::csv_layout::parse(&p.display().to_string(), &s, markers) {
-                Ok(i) => Some(i),
-                Err(e) => {
-                    errs.extend(e);
-                    None
+            Ok(s) => {
+                match super::csv_layout::parse_with_warnings(&p.display().to_string(), &s, markers)
+                {
+                    Ok((i, w)) => {
+                        warnings = w;
+                        Some(i)
+                    }
+                    Err(e) => {
+                        errs.extend(e);
+                        None
+                    }
                 }
-            },
+            }
             Err(e) => {
                 errs.push(Diagnostic::at_line(
                     Problem::MissingFile,
@@ -148,6 +160,7 @@ pub fn parse(path: &Path, src: &str) -> Result<VisionConfig, ConfigErrors> {
             camera,
             profile,
             source: path.to_path_buf(),
+            warnings,
         }),
         _ => Err(errs),
     }
@@ -235,7 +248,17 @@ fn markers(t: &Table) -> Option<MarkerSpec> {
 fn button(t: &Table) -> Option<Button> {
     let id = t.str("id");
     let joy_v = t.get("joy");
+    let event = event_action(t);
+    if let Some(Some(_)) = &event {
+        if let Some(v) = &joy_v {
+            v.err("event buttons (action = \"event:NAME\") press no Joy input");
+        }
+    }
     let action = match (&joy_v, id) {
+        _ if event.is_some() => event
+            .as_ref()
+            .and_then(|e| e.as_ref())
+            .map(|_| ButtonAction::Event),
         (Some(v), _) => v
             .str()
             .and_then(|s| ButtonAction::from_joy_name(s).map_err(|m| v.err(m)).ok()),
@@ -264,7 +287,7 @@ fn button(t: &Table) -> Option<Button> {
                 None => {
                     let names: Vec<&str> = ACTION_NAMES.iter().map(|(_, n)| *n).collect();
                     v.err(format!(
-                        "unknown action '{s}' (one of {}, macro:NAME)",
+                        "unknown action '{s}' (one of {}, macro:NAME, event:NAME)",
                         names.join(", ")
                     ));
                     None
@@ -275,6 +298,7 @@ fn button(t: &Table) -> Option<Button> {
             v.err("motion buttons (Joy axes) take no action");
             None
         }
+        (Some(ButtonAction::Event), _) => Some(ButtonAction::Event),
         (a, _) => a,
     };
     let dwell = match t.get("dwell") {
@@ -341,7 +365,7 @@ fn button(t: &Table) -> Option<Button> {
     let latch = match t.get("latch") {
         None => false,
         Some(v) => match (v.bool(), action) {
-            (Some(true), ButtonAction::Button { .. }) => {
+            (Some(true), ButtonAction::Button { .. } | ButtonAction::Event) => {
                 v.err("only motion buttons (Joy axes) latch");
                 return None;
             }
@@ -359,7 +383,24 @@ fn button(t: &Table) -> Option<Button> {
         parents,
         latch,
         macro_name,
+        event: event.flatten(),
     })
+}
+
+/// `action = "event:NAME"`: `None` when the action is something else (or absent),
+/// `Some(None)` when it is a malformed event action (reported).
+fn event_action(t: &Table) -> Option<Option<String>> {
+    let v = t.get("action")?;
+    let name = v.str()?.strip_prefix("event:")?;
+    let ok = !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_alphanumeric() || "_-.#+/".contains(c));
+    if !ok {
+        v.err("event: needs the event's name, letters, digits and _-.#+/ only (event:lamp)");
+        return Some(None);
+    }
+    Some(Some(name.to_string()))
 }
 
 fn parent(p: &Table) -> Option<ParentLink> {

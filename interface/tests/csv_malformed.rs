@@ -54,7 +54,7 @@ fn one_action_spelt_two_ways_is_refused_naming_both_lines() {
     let e = check(&src).unwrap_err();
     assert!(
         e.contains(&format!(
-            "map.csv:{n}: Button ID: 'S1Y' is the same action as 'S1Y_+1' on line 2"
+            "map.csv:{n}:1: Button ID: 'S1Y' is the same action as 'S1Y_+1' on line 2"
         )),
         "{e}"
     );

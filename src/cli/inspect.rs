@@ -104,8 +104,9 @@ pub fn main(a: Args) -> Result<ExitCode> {
         "missing_markers": known.iter().filter(|id| d.get(**id).is_none()).collect::<Vec<_>>(),
         "buttons": cfg.interface.buttons.iter().zip(pipe.zones()).map(|(b, z)| {
             let action = match b.action {
-                ButtonAction::Axis { .. } => "move",
-                ButtonAction::Button { action, .. } => action_name(action),
+                ButtonAction::Axis { .. } => "move".to_string(),
+                ButtonAction::Button { action, .. } => action_name(action).to_string(),
+                ButtonAction::Event => format!("event:{}", b.event.as_deref().unwrap_or(&b.id)),
             };
             json!({"id": b.id, "joy": b.action.joy_name(), "action": action, "dwell": b.dwell.name(),
                    "visible": z.is_some(),

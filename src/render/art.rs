@@ -127,11 +127,13 @@ pub fn button_texture(b: &Button) -> Result<Texture> {
                 Point::default(),
             )?;
         }
-        ButtonAction::Button { action, .. } => {
-            let label = b
-                .label
-                .clone()
-                .unwrap_or_else(|| crate::interface::button::action_name(action).to_uppercase());
+        ButtonAction::Button { .. } | ButtonAction::Event => {
+            let label = b.label.clone().unwrap_or_else(|| match b.action {
+                ButtonAction::Button { action, .. } => {
+                    crate::interface::button::action_name(action).to_uppercase()
+                }
+                _ => b.event.clone().unwrap_or_else(|| b.id.clone()),
+            });
             let mut base = 0;
             let th = f(0.05).max(1);
             let sz =

@@ -8,7 +8,9 @@
 //!   gaze (nearest centre if zones overlap) is looked at; every button's dwell steps
 //!   (design §3.5–3.6). Active motion buttons add their activation to Joy axes; the user-frame
 //!   axes become a base-frame velocity through `UserFrame::to_base(·, v_ref)`. A discrete or
-//!   deliberate button fires its action once, on its rising edge.
+//!   deliberate button fires its action once, on its rising edge. An event button
+//!   (environment device) is named in `fired_events` on its rising edge and nothing else:
+//!   no Joy input, no Intent action, no velocity.
 //! - `tracking` is false when the gaze sample is invalid or no zone is known: the executive
 //!   stops. Velocity is then zero and no action fires.
 //!
@@ -213,6 +215,7 @@ impl Pipeline {
         let mut buttons = HVec::new();
         let mut latch_rose: Option<usize> = None;
         let mut motion_rose = false;
+        let mut fired_events = HVec::new();
         for i in 0..n {
             let looked = hit == Some(i);
             let o = self.dwell[i].step(&self.dwell_profiles[i], looked, t);
@@ -233,6 +236,13 @@ impl Pipeline {
                         joy.press(button);
                         if o.rose && rank(a) > rank(action) {
                             action = a;
+                        }
+                    }
+                    // Environment devices: named on the rising edge, no Joy input, no
+                    // Intent action, no motion.
+                    ButtonAction::Event => {
+                        if o.rose && tracking {
+                            let _ = fired_events.push(i as u16);
                         }
                     }
                 }
@@ -287,7 +297,7 @@ impl Pipeline {
             buttons,
             joy: self.joy,
             hit: hit.map(|i| i as u16),
-            fired_events: HVec::new(),
+            fired_events,
         }
     }
 
@@ -295,10 +305,18 @@ impl Pipeline {
     /// `at_ns`; None for a button that is not an event button.
     pub fn event_activation(
         &self,
-        _button: u16,
-        _at_ns: u64,
+        button: u16,
+        at_ns: u64,
     ) -> Option<crate::interface::EventActivation> {
-        None
+        let b = self.iface.buttons.get(button as usize)?;
+        b.action
+            .is_event()
+            .then(|| crate::interface::EventActivation {
+                event: b.event.clone().unwrap_or_else(|| b.id.clone()),
+                button_id: b.id.clone(),
+                label: b.label.clone(),
+                at_ns,
+            })
     }
 }
 

@@ -52,6 +52,7 @@ impl Keys {
                     Action::ResetEStop => reset = reset.or(Some(i)),
                     _ => {}
                 },
+                ButtonAction::Event => {}
             }
         }
         let need = |o: Option<usize>, what: &str| {
