@@ -83,7 +83,7 @@ fn an_event_button_fires_once_on_its_rising_edge_and_describes_itself() {
     let mut fired_at = vec![];
     for k in 0..150u64 {
         let t = Instant::from_millis(k * 20);
-        if k % 2 == 0 {
+        if k.is_multiple_of(2) {
             p.on_frame(t, &ideal(&cfg, &stage));
         }
         let o = p.on_gaze(t, Some(gp));
@@ -147,7 +147,7 @@ proptest! {
         for (look, n) in looks.iter().zip(&hold) {
             for _ in 0..*n {
                 let t = Instant::from_millis(t_ms);
-                if t_ms % 40 == 0 {
+                if t_ms.is_multiple_of(40) {
                     p.on_frame(t, &det);
                 }
                 // Only event buttons are ever looked at: nothing else may move.

@@ -39,6 +39,8 @@ pub struct Args {
     /// Use plain full-resolution detection instead of the fast path.
     #[arg(long)]
     plain: bool,
+    #[command(flatten)]
+    markers: super::marker_args::MarkerArgs,
 }
 
 fn parse_gaze(s: &str) -> Result<[f64; 2], String> {
@@ -59,7 +61,7 @@ fn pose_json(p: &Isometry3<f64>) -> Value {
 }
 
 pub fn main(a: Args) -> Result<ExitCode> {
-    let cfg = crate::exec::vision_input::load(&a.config)?;
+    let cfg = a.markers.load(&a.config)?;
     let image = imgcodecs::imread(&a.image, imgcodecs::IMREAD_COLOR)
         .with_context(|| format!("reading {}", a.image.display()))?;
     if image.empty() {

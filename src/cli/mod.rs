@@ -9,7 +9,9 @@ use clap::{Parser, Subcommand};
 
 pub mod check_config;
 pub mod ctl;
+pub mod export_csv;
 pub mod inspect;
+pub mod marker_args;
 pub mod print_layout;
 pub mod render_test_frame;
 pub mod replay;
@@ -52,6 +54,8 @@ pub enum Command {
     RenderTestFrame(render_test_frame::Args),
     /// Run a recorded session log back through the executive.
     Replay(replay::Args),
+    /// A layout as the authors' button-map CSV (reads back without loss).
+    ExportCsv(export_csv::Args),
     /// Benchmarks: core | link | loop | vision | gaze | ycb.
     #[command(subcommand)]
     Bench(crate::bench::Bench),
@@ -103,6 +107,7 @@ fn dispatch(c: Command) -> anyhow::Result<ExitCode> {
         Command::Inspect(a) => inspect::main(a),
         Command::RenderTestFrame(a) => render_test_frame::main(a),
         Command::Replay(a) => replay::main(a),
+        Command::ExportCsv(a) => export_csv::main(a),
         Command::Bench(b) => crate::bench::main(b, wiring::production),
     }
 }
@@ -119,6 +124,7 @@ fn command_name(c: &Command) -> &'static str {
         Command::Inspect(_) => "inspect",
         Command::RenderTestFrame(_) => "render-test-frame",
         Command::Replay(_) => "replay",
+        Command::ExportCsv(_) => "export-csv",
         Command::Bench(_) => "bench",
     }
 }

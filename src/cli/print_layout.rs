@@ -28,6 +28,8 @@ pub struct Args {
     paper: Paper,
     #[arg(long, value_enum, default_value_t = GroupFilter::All)]
     group: GroupFilter,
+    #[command(flatten)]
+    markers: super::marker_args::MarkerArgs,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -39,7 +41,23 @@ enum Format {
 
 /// The sheet for a layout file: every selected group placed on pages of `paper`.
 pub fn build(config: &Path, paper: Paper, filter: GroupFilter) -> Result<Sheet> {
-    let cfg = crate::exec::vision_input::load(config)
+    build_with(
+        config,
+        &super::marker_args::MarkerArgs::default(),
+        paper,
+        filter,
+    )
+}
+
+/// As [`build`], a CSV given directly printed with `markers`' dictionary and size.
+pub fn build_with(
+    config: &Path,
+    markers: &super::marker_args::MarkerArgs,
+    paper: Paper,
+    filter: GroupFilter,
+) -> Result<Sheet> {
+    let cfg = markers
+        .load(config)
         .with_context(|| format!("cannot load layout {}", config.display()))?;
     let all =
         groups(&cfg.interface).with_context(|| format!("cannot lay out {}", config.display()))?;
@@ -103,7 +121,7 @@ pub fn main(a: Args) -> Result<ExitCode> {
         "--dpi {}: use 50 to 1200",
         a.dpi
     );
-    let sheet = build(&a.config, a.paper, a.group)?;
+    let sheet = build_with(&a.config, &a.markers, a.paper, a.group)?;
     let paper = sheet.paper_mm;
     let report = |path: &Path, page: usize| {
         println!(

@@ -44,10 +44,12 @@ pub struct Args {
     /// Blur σ (pixels).
     #[arg(long, default_value_t = 0.5)]
     blur: f64,
+    #[command(flatten)]
+    markers: super::marker_args::MarkerArgs,
 }
 
 pub fn main(a: Args) -> Result<ExitCode> {
-    let cfg = crate::exec::vision_input::load(&a.config)?;
+    let cfg = a.markers.load(&a.config)?;
     let art = InterfaceArt::new(&cfg.interface)?;
     let stage = match a.view {
         View::Plate => Stage::looking_at_plate(),

@@ -6,11 +6,11 @@
 
 use std::path::Path;
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 
 use crate::config;
 use crate::interface::user::UserProfile;
-use crate::interface::VisionConfig;
+use crate::interface::{MarkerSpec, VisionConfig};
 
 /// Tables only a service config has at its top level (a layout has `marker`, `button`, …).
 const SERVICE_TABLES: [&str; 6] = ["robot", "interface", "glasses", "camera", "safety", "cage"];
@@ -26,6 +26,25 @@ pub fn looks_like_service_config(src: &str) -> bool {
 }
 
 pub fn load(path: &Path) -> Result<VisionConfig> {
+    load_with_markers(path, None)
+}
+
+/// As [`load`]; `markers` (`--dictionary`, `--marker-mm`) apply to a CSV given directly
+/// and are refused for a TOML, which names its own.
+pub fn load_with_markers(path: &Path, markers: Option<MarkerSpec>) -> Result<VisionConfig> {
+    let is_csv = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    if markers.is_some() && !is_csv {
+        bail!(
+            "{}: --dictionary and --marker-mm apply to a button-map CSV given directly; a TOML layout says them in [markers]",
+            path.display()
+        );
+    }
+    if is_csv {
+        return VisionConfig::load_with_markers(path, markers).map_err(|e| anyhow!("{e}"));
+    }
     let is_toml = path
         .extension()
         .and_then(|e| e.to_str())
