@@ -9,6 +9,7 @@ pub mod gaze;
 pub mod robot_link;
 pub mod rt_loop;
 pub mod vision;
+pub mod vision_family;
 
 #[derive(Subcommand, Debug)]
 pub enum Bench {

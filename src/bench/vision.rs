@@ -346,5 +346,7 @@ pub fn main(a: Args) -> Result<ExitCode> {
                "max_us": lat.last(), "on_frame_median_us": percentile(&frame_us, 0.5),
                "samples_with_motion": moving})
     );
+    let n = a.frames.clamp(1, 20);
+    super::vision_family::family_row(&cfg, crate::interface::ArucoDict::April36h11, n, a.seed)?;
     Ok(ExitCode::SUCCESS)
 }
