@@ -72,6 +72,10 @@ pub struct Args {
     /// `press-into-table:N:MM` for another depth).
     #[arg(long, value_parser = parse_fault)]
     pub fault: Option<Fault>,
+    /// Add an environment card: a LAMP event button on the table card that the user
+    /// presses once before the task (the summary shows the press).
+    #[arg(long)]
+    pub env_card: bool,
 }
 
 fn parse_fault(s: &str) -> Result<Fault, String> {
@@ -137,6 +141,7 @@ impl Args {
             verbose: self.verbose && !self.json,
             progress_stderr: false,
             fault: self.fault,
+            env_card: self.env_card,
         }
     }
 }
@@ -161,6 +166,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string(&r)?);
     } else {
         report::print(&r);
+        crate::sim::ycb::env_card::print(&r.environment);
     }
     Ok(if r.completed {
         ExitCode::SUCCESS

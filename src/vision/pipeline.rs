@@ -85,6 +85,8 @@ pub struct Pipeline {
     joy: Joy,
     /// The latched motion button, if any.
     latched: Option<usize>,
+    /// Rising edges of each event button so far (sessions and benches report them).
+    fired: [u32; MAX_BUTTONS],
     motion_allowed: bool,
 }
 
@@ -111,6 +113,7 @@ impl Pipeline {
             seq: 0,
             joy: Joy::default(),
             latched: None,
+            fired: [0; MAX_BUTTONS],
             motion_allowed: true,
         }
     }
@@ -243,6 +246,7 @@ impl Pipeline {
                     ButtonAction::Event => {
                         if o.rose && tracking {
                             let _ = fired_events.push(i as u16);
+                            self.fired[i] = self.fired[i].saturating_add(1);
                         }
                     }
                 }
@@ -299,6 +303,11 @@ impl Pipeline {
             hit: hit.map(|i| i as u16),
             fired_events,
         }
+    }
+
+    /// How many times event button `button` has fired.
+    pub fn fired_count(&self, button: u16) -> u32 {
+        self.fired.get(button as usize).copied().unwrap_or(0)
     }
 
     /// What an event button's activation carries (its event name, id, label), stamped

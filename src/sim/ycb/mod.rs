@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod camera;
 pub mod config_gen;
+pub mod env_card;
 pub mod eye;
 pub mod keys;
 pub mod motion_model;

@@ -65,6 +65,8 @@ pub struct SessionOptions {
     pub progress_stderr: bool,
     /// A fault injected into the simulated world (virtual clock only).
     pub fault: Option<Fault>,
+    /// Add the environment card's lamp button, pressed once by the user (`env_card`).
+    pub env_card: bool,
 }
 
 /// Faults the virtual-clock session can inject, to reproduce a situation seen in the field
@@ -100,6 +102,7 @@ impl Default for SessionOptions {
             verbose: false,
             progress_stderr: false,
             fault: None,
+            env_card: false,
         }
     }
 }
@@ -142,6 +145,9 @@ pub struct SessionResult {
     pub missed_commands: u64,
     pub late_commands: u64,
     pub sim_paused_ms: u64,
+    /// Environment buttons the user pressed (`--env-card`); absent without the card.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub environment: Vec<super::env_card::EnvPress>,
 }
 
 pub const OUTCOMES: [Outcome; 5] = [
@@ -255,7 +261,7 @@ fn run_in(
         o.robot,
         o.glasses,
         &cam,
-        &config_gen::ycb_layout_text(),
+        &super::env_card::layout_text(o.env_card),
     )?;
     let loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
@@ -331,7 +337,8 @@ fn run_in(
     let _ = stop_tx.send(Some(libc::SIGTERM));
     let ctl_result = ctl.join();
     glasses.shutdown();
-    let result = result?;
+    let mut result = result?;
+    result.environment = super::env_card::presses(&shared, None);
     match ctl_result {
         Ok(Ok(_)) => {}
         Ok(Err(e)) => tracing::warn!("controller ended with: {e:#}"),
@@ -573,6 +580,7 @@ pub(super) fn session_result(o: &SessionOptions, w: &WorldSnapshot, s: Watched) 
         missed_commands: s.missed_commands,
         late_commands: s.late_commands,
         sim_paused_ms: s.sim_paused_ms,
+        environment: vec![],
         blocks,
     }
 }

@@ -38,6 +38,8 @@ pub struct UserShared {
     /// The eye is on a button of the table card (for overlays of presses).
     pub on_card: AtomicBool,
     pub step: Mutex<Option<Step>>,
+    /// Task time of each environment-card press (`env_card`).
+    pub env_presses: Mutex<Vec<f64>>,
 }
 
 const KEEP: usize = 64;
@@ -79,6 +81,8 @@ pub fn group_poses(
 }
 
 pub struct SyntheticUser {
+    /// The environment card's one lamp press, ahead of the task (`env_card`).
+    env: Option<super::env_card::EnvCard>,
     sim: Arc<dyn WorldView>,
     iface: Interface,
     layout: Vec<RigidGroup>,
@@ -150,7 +154,9 @@ impl SyntheticUser {
             tune,
         );
         policy.trace = std::env::var_os("DGUI_YCB_TRACE").is_some();
+        let env = super::env_card::EnvCard::from_interface(&iface, hold(DwellKind::Discrete));
         Ok(SyntheticUser {
+            env,
             sim,
             iface,
             layout,
@@ -215,7 +221,13 @@ impl GazeProducer for SyntheticUser {
                 since: since - t0,
                 ..o
             };
-            match self.policy.step(&o) {
+            let env = self.env.as_mut().and_then(|c| c.look(&o));
+            if let Some(t) = self.env.as_mut().and_then(|c| c.take_press()) {
+                (self.shared.env_presses.lock())
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push(t);
+            }
+            match env.unwrap_or_else(|| self.policy.step(&o)) {
                 Look::At(t) => self.eye.want(t, now),
                 Look::Glance(t, d) => self.eye.glance(t, d, Target::Plate, now),
                 Look::Keep => {}

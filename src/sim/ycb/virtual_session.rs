@@ -223,7 +223,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
         o.robot,
         o.glasses,
         &cam,
-        &config_gen::ycb_layout_text(),
+        &super::env_card::layout_text(o.env_card),
     )?;
     let loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
@@ -595,7 +595,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
     } else {
         w.message_id
     };
-    let result = super::session::session_result(
+    let mut result = super::session::session_result(
         o,
         &w,
         super::session::Watched {
@@ -613,6 +613,9 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
             sim_paused_ms: 0,
         },
     );
+    let lamp = super::env_card::EnvCard::from_interface(&iface, 0.0).map(|c| c.button());
+    let fired = lamp.map(|b| vision.pipeline.fired_count(b as u16));
+    result.environment = super::env_card::presses(&shared, fired);
     Ok(VirtualRun {
         result,
         log,
