@@ -110,7 +110,7 @@ pub fn main(a: Args) -> Result<ExitCode> {
                 ButtonAction::Button { action, .. } => action_name(action).to_string(),
                 ButtonAction::Event => format!("event:{}", b.event.as_deref().unwrap_or(&b.id)),
             };
-            json!({"id": b.id, "joy": b.action.joy_name(), "action": action, "dwell": b.dwell.name(),
+            json!({"id": b.id, "joy": (!b.action.is_event()).then(|| b.action.joy_name()), "action": action, "dwell": b.dwell.name(),
                    "visible": z.is_some(),
                    "zone_px": z.as_ref().map(|z| z.polygon),
                    "pose": z.as_ref().map(|z| pose_json(&z.cam_t_button)),
@@ -178,7 +178,7 @@ fn print_table(
                 println!(
                     "  {:<14} {:<7} zone centre ({:6.1}, {:6.1}) px  from markers {}",
                     b.id,
-                    b.action.joy_name(),
+                    joy_or_event(b),
                     c[0],
                     c[1],
                     parents.join(",")
@@ -187,7 +187,7 @@ fn print_table(
             None => println!(
                 "  {:<14} {:<7} not visible (no parent marker seen)",
                 b.id,
-                b.action.joy_name()
+                joy_or_event(b)
             ),
         }
     }
@@ -201,6 +201,14 @@ fn print_table(
             ),
             None => println!("gaze ({:.3}, {:.3}) hits no button", g[0], g[1]),
         }
+    }
+}
+
+/// The table's Joy column: an event button has none.
+fn joy_or_event(b: &crate::interface::Button) -> String {
+    match b.action {
+        ButtonAction::Event => "event".into(),
+        a => a.joy_name(),
     }
 }
 
