@@ -292,3 +292,42 @@ proptest! {
         prop_assert_eq!(a, b);
     }
 }
+
+#[test]
+fn toml_event_buttons_take_a_name_and_no_joy_input_nor_latch() {
+    let dir = std::env::temp_dir().join(format!("dgui-toml-ev-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("ev.toml");
+    let one = |extra: &str| {
+        std::fs::write(
+            &p,
+            format!(
+                "[[button]]\nid = \"lamp\"\n{extra}\nzone_mm = [20, 20, -20, -20]\nparents = [{{ marker = 1, position_mm = [0, 0, 0] }}]\n"
+            ),
+        )
+        .unwrap();
+        dgui_interface::VisionConfig::load(&p).map(|c| c.interface)
+    };
+    let i = one("action = \"event:lamp\"").unwrap();
+    let b = i.button("lamp").unwrap();
+    assert_eq!(
+        (b.action, b.dwell),
+        (ButtonAction::Event, DwellKind::Discrete)
+    );
+    assert_eq!(b.event.as_deref(), Some("lamp"));
+    let b = one("action = \"event:lamp\"\ndwell = \"deliberate\"").unwrap();
+    assert_eq!(b.buttons[0].dwell, DwellKind::Deliberate);
+    for (extra, want) in [
+        ("action = \"event:lamp\"\njoy = \"A\"", "press no Joy input"),
+        (
+            "action = \"event:lamp\"\nlatch = true",
+            "only motion buttons (Joy axes) latch",
+        ),
+        ("action = \"event:\"", "event: needs the event's name"),
+        ("action = \"event:a b\"", "event: needs the event's name"),
+    ] {
+        let e = one(extra).unwrap_err().to_string();
+        assert!(e.contains(want) && e.contains("ev.toml:"), "{extra}: {e}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
