@@ -6,7 +6,7 @@
 //!    models, user profiles; [`sys`]: the OS facilities every layer shares (the
 //!    child-process registry);
 //! 3. drivers, each owning its config section: [`robot`], [`gaze`], [`vision`],
-//!    [`render`], [`confirm`], [`feedback`];
+//!    [`render`], [`confirm`], [`feedback`], [`events`];
 //! 4. [`config`]: the whole `dgui.toml`, validated before anything moves;
 //! 5. [`contract`]: the seams between the executive and the service;
 //! 6. [`exec`] (the executive's engine and its hooks), then [`appliance`] (the service);
@@ -19,6 +19,7 @@ pub use dgui_interface as interface;
 pub mod sys;
 
 pub mod confirm;
+pub mod events;
 pub mod feedback;
 pub mod gaze;
 pub mod render;

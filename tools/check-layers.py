@@ -16,7 +16,7 @@ import sys
 
 LAYERS = [
     ["interface", "sys"],
-    ["robot", "gaze", "vision", "render", "confirm", "feedback"],
+    ["robot", "gaze", "vision", "render", "confirm", "feedback", "events"],
     ["config"],
     ["contract"],
     ["exec"],

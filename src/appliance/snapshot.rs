@@ -36,6 +36,47 @@ pub struct Snapshot {
     pub speed: dgui_rt::settings::SpeedMode,
     pub auto: dgui_rt::goto::AutoStatus,
     pub tcp: [f64; 3],
+    pub events: EventsReply,
+}
+
+/// The environment buttons' outputs: activations and what became of them; the MQTT
+/// broker's reachability (`mqtt_outputs` 0 ⇒ none configured).
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct EventsReply {
+    pub activations: u64,
+    pub sent: u64,
+    pub acked: u64,
+    pub dropped_full: u64,
+    pub rate_limited: u64,
+    pub mode_refused: u64,
+    pub command_failed: u64,
+    pub mqtt_outputs: u64,
+    pub mqtt_connected: u64,
+    pub mqtt_failures: u64,
+    pub mqtt_connects: u64,
+}
+
+impl EventsReply {
+    pub fn read(c: &crate::events::counters::EventCounters) -> Self {
+        let g = |a: &std::sync::atomic::AtomicU64| a.load(Ordering::Relaxed);
+        EventsReply {
+            activations: g(&c.activations),
+            sent: g(&c.sent),
+            acked: g(&c.acked),
+            dropped_full: g(&c.dropped_full),
+            rate_limited: g(&c.rate_limited),
+            mode_refused: g(&c.mode_refused),
+            command_failed: g(&c.command_failed),
+            mqtt_outputs: g(&c.mqtt_outputs),
+            mqtt_connected: g(&c.mqtt_connected),
+            mqtt_failures: g(&c.mqtt_failures),
+            mqtt_connects: g(&c.mqtt_connects),
+        }
+    }
+
+    pub fn mqtt_down(&self) -> bool {
+        self.mqtt_connected < self.mqtt_outputs
+    }
 }
 
 /// Glasses input dropped as untrustworthy (malformed includes bad TS packets).
@@ -89,6 +130,7 @@ impl Snapshot {
             speed: h.speed(),
             auto: h.auto().0,
             tcp: h.tcp(),
+            events: EventsReply::read(&v.events),
         }
     }
 
@@ -151,6 +193,12 @@ pub fn status_line(s: &Snapshot, verdict: Verdict) -> String {
     if !s.mlocked {
         parts.push("memory not locked".into());
     }
+    if s.events.mqtt_down() {
+        parts.push(format!(
+            "MQTT broker unreachable ({} failed attempts)",
+            s.events.mqtt_failures
+        ));
+    }
     parts.join(" | ")
 }
 
@@ -183,6 +231,7 @@ pub struct StatusReply<'a> {
     /// The last autonomous move (home, macro step): running, arrived, interrupted, …
     pub auto: &'a str,
     pub tcp_m: [f64; 3],
+    pub events: EventsReply,
 }
 
 impl<'a> StatusReply<'a> {
@@ -211,6 +260,7 @@ impl<'a> StatusReply<'a> {
             speed: s.speed.name(),
             auto: s.auto.name(),
             tcp_m: s.tcp,
+            events: s.events,
         }
     }
 }

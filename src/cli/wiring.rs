@@ -18,14 +18,22 @@ pub fn production(
     // feedback hook itself watches the mode for mode changes and e-stops.
     let (feedback, cues) =
         crate::exec::feedback_hook::FeedbackHook::new(crate::exec::feedback_hook::CUE_QUEUE);
+    // Environment buttons' activations: vision side → the events hook's dispatcher.
+    let (events, event_tx) = crate::exec::events_hook::EventsHook::new();
     let hooks = Hooks {
-        vision: crate::exec::vision_hook::hook(host.intents, host.settings, cues),
+        vision: crate::exec::vision_hook::hook_with_events(
+            host.intents,
+            host.settings,
+            cues,
+            event_tx,
+        ),
         gripper: Some(Box::new(crate::exec::gripper_hook::GripperHook {
             requests: host.gripper,
         })),
         extra: vec![
             Box::new(crate::exec::telemetry_hook::TelemetryHook { rx: host.telemetry }),
             Box::new(feedback),
+            Box::new(events),
         ],
     };
     (Box::new(engine), hooks)

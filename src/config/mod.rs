@@ -3,6 +3,7 @@
 //! wrong type, out-of-range value, inconsistent pair, missing file — is reported at once as
 //! `file:line:column: field: message`, before anything connects.
 
+pub mod events;
 pub mod field_types;
 pub mod read_sections;
 pub mod referenced_files;
@@ -112,4 +113,5 @@ fn resolve_paths(c: &mut Config, base: &Path) {
     if let Some(p) = &c.feedback.lights.command {
         c.feedback.lights.command = Some(resolve(base, p));
     }
+    events::resolve_paths(&mut c.events, base);
 }

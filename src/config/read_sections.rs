@@ -176,5 +176,7 @@ pub fn read_config(root: &Table<'_, '_>, site: Site) -> Config {
     l.finish();
     s.finish();
 
+    super::events::read(root, &mut c.events);
+
     c
 }

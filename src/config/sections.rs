@@ -10,6 +10,7 @@ use dgui_rt::intent::{UserFrame, V_REF};
 use dgui_rt::time::Duration;
 
 pub use crate::confirm::config::*;
+pub use crate::events::config::*;
 pub use crate::feedback::config::*;
 pub use crate::gaze::config::*;
 pub use crate::robot::config::*;
@@ -31,6 +32,7 @@ pub struct Config {
     pub users: UsersConfig,
     pub confirm: ConfirmConfig,
     pub feedback: FeedbackConfig,
+    pub events: EventsConfig,
 }
 
 /// Relative paths are resolved against the directory holding the config file.

@@ -113,6 +113,7 @@ pub fn check(c: &Config, k: &mut Checker<'_, '_>) {
     control(c, k);
     confirm(c, k);
     feedback(c, k);
+    super::events::check(c, k);
 }
 
 fn robot(c: &Config, k: &mut Checker<'_, '_>) {

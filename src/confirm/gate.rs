@@ -213,6 +213,14 @@ impl Gate {
         }
     }
 
+    /// A newer look at something this gate does not hold (an environment button waiting
+    /// for the switch) supersedes the pending action.
+    pub fn supersede(&mut self) {
+        if self.pending.take().is_some() {
+            self.counters.replaced += 1;
+        }
+    }
+
     /// Expires the pending action once its window has closed.
     pub fn poll(&mut self, now: Instant) {
         if let Some(p) = self.pending {

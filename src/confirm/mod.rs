@@ -98,6 +98,30 @@ impl Confirm {
         released
     }
 
+    /// `poll` for a caller that holds a look of its own (an environment button waiting
+    /// for the switch): a press that finds no action pending here is offered to `held`,
+    /// which says whether it took it. Never both: a newer look supersedes the older.
+    pub fn poll_with(
+        &mut self,
+        now: Instant,
+        held: &mut dyn FnMut(Instant) -> bool,
+    ) -> Option<Action> {
+        let mut released = None;
+        while let Some(t) = self.source.try_recv() {
+            if self.gate.pending().is_none() && held(t) {
+                continue;
+            }
+            released = released.or(self.gate.on_switch(t));
+        }
+        self.gate.poll(now);
+        released
+    }
+
+    /// See [`Gate::supersede`].
+    pub fn supersede(&mut self) {
+        self.gate.supersede();
+    }
+
     pub fn gate(&self) -> &Gate {
         &self.gate
     }

@@ -22,6 +22,8 @@ pub struct VisionHealth {
     pub gaze_foreign: AtomicU64,
     pub gaze_stale: AtomicU64,
     pub gaze_clock_outliers: AtomicU64,
+    /// The environment buttons' outputs (MQTT broker reachable, drops), for `ctl status`.
+    pub events: std::sync::Arc<crate::events::counters::EventCounters>,
 }
 
 impl VisionHealth {

@@ -2,6 +2,7 @@
 //! mapping, session logs, and replay.
 
 pub mod engine;
+pub mod events_hook;
 pub mod fci_link;
 pub mod feedback_hook;
 pub mod gaze_drops;

@@ -16,6 +16,7 @@ use super::user_side::{vision_config_for, UserSide};
 use super::vision_side::Unhandled;
 use crate::config::{Config, VideoTransport};
 use crate::contract::service_hook::{HookContext, ServiceHook};
+use crate::events::dispatch::EventTx;
 use crate::feedback::CueTx;
 use crate::gaze::tobii::{TobiiConfig, TobiiGlasses, VideoTransport as TobiiVideo};
 use crate::gaze::{GazeSource, LinkStatus, Next, Stream};
@@ -28,6 +29,8 @@ pub struct VisionHook {
     pub intents: Tx<Intent>,
     pub settings: Tx<Settings>,
     pub cues: CueTx,
+    /// The events hook's inbox for environment buttons' activations.
+    pub events: Option<EventTx>,
 }
 
 pub fn hook(
@@ -39,6 +42,22 @@ pub fn hook(
         intents,
         settings,
         cues,
+        events: None,
+    }))
+}
+
+/// `hook`, with the environment buttons' activations handed to `events`.
+pub fn hook_with_events(
+    intents: Tx<Intent>,
+    settings: Tx<Settings>,
+    cues: CueTx,
+    events: EventTx,
+) -> Option<Box<dyn ServiceHook>> {
+    Some(Box::new(VisionHook {
+        intents,
+        settings,
+        cues,
+        events: Some(events),
     }))
 }
 
@@ -89,8 +108,9 @@ impl ServiceHook for VisionHook {
             intents,
             settings,
             cues,
+            events,
         } = *self;
-        tokio::task::spawn_blocking(move || run(intents, settings, cues, ctx))
+        tokio::task::spawn_blocking(move || run(intents, settings, cues, events, ctx))
     }
 }
 
@@ -98,6 +118,7 @@ fn run(
     mut intents: Tx<Intent>,
     settings: Tx<Settings>,
     cues: CueTx,
+    events: Option<EventTx>,
     ctx: HookContext,
 ) -> anyhow::Result<()> {
     let base = vision_config(&ctx.config)?;
@@ -119,6 +140,10 @@ fn run(
     let confirm = crate::confirm::Confirm::from_config(&ctx.config.confirm)?;
     let vh = ctx.vision.clone();
     let mut side = super::vision_side::VisionSide::new(confirm, cues);
+    if let Some(tx) = events.filter(|_| !ctx.config.events.outputs.is_empty()) {
+        let wants_confirm = ctx.config.events.outputs.iter().any(|o| o.confirm);
+        side = side.with_events(tx, ctx.vision.events.clone(), wants_confirm);
+    }
     let mut glasses: Option<TobiiGlasses> = None;
     let mut warned = false;
     let mut drops = super::gaze_drops::DropReport::default();

@@ -14,6 +14,9 @@ use super::user_side::UserSide;
 use crate::confirm::Confirm;
 use crate::contract::engine::CommandSink;
 use crate::contract::vision_health::VisionHealth;
+use crate::events::counters::EventCounters;
+use crate::events::dispatch::EventTx;
+use crate::events::hold::Hold;
 use crate::feedback::{ActivationKind, Cue, CueTx};
 use crate::gaze::{GazeEvent, LinkStatus, Stream};
 use crate::vision::pipeline::Vision;
@@ -37,6 +40,16 @@ pub struct VisionSide {
     /// they tell a stalled loop from a flood of input.
     heartbeat: u64,
     heartbeat_at_report: u64,
+    /// Environment buttons' activations go here (none ⇒ no event outputs).
+    events: Option<Events>,
+}
+
+struct Events {
+    tx: EventTx,
+    counters: std::sync::Arc<EventCounters>,
+    /// Some output waits for the confirm switch: hold each look until a press.
+    confirm: bool,
+    hold: Hold,
 }
 
 impl VisionSide {
@@ -49,7 +62,25 @@ impl VisionSide {
             dropped_reported: 0,
             heartbeat: 0,
             heartbeat_at_report: 0,
+            events: None,
         }
+    }
+
+    /// Hands the event buttons' activations to `tx` (counted in `counters`); `confirm`:
+    /// some output waits for the confirm switch.
+    pub fn with_events(
+        mut self,
+        tx: EventTx,
+        counters: std::sync::Arc<EventCounters>,
+        confirm: bool,
+    ) -> Self {
+        self.events = Some(Events {
+            tx,
+            counters,
+            confirm,
+            hold: Hold::default(),
+        });
+        self
     }
 
     /// Once per pass before the next event: the latch follows the executive's mode and
@@ -116,6 +147,27 @@ impl VisionSide {
         None
     }
 
+    /// What `on_gaze` does with each event button that fired: a cue, the look held for
+    /// the confirm switch when an output waits for it, and the activation handed to the
+    /// dispatcher. Public for drivers that build their own `GazeOutput`.
+    pub fn fire_event(&mut self, button: u16, e: crate::events::EventActivation, t: Instant) {
+        let Some(ev) = self.events.as_mut() else {
+            return;
+        };
+        let _ = self.cues.send(Cue::Activation {
+            button,
+            kind: ActivationKind::Discrete,
+        });
+        if ev.confirm {
+            if let Some(c) = self.confirm.as_mut() {
+                c.supersede();
+                ev.hold.hold(e.clone(), t);
+                let _ = self.cues.send(Cue::ConfirmPending);
+            }
+        }
+        ev.send(e, false);
+    }
+
     fn on_gaze(
         &mut self,
         vision: &mut Vision,
@@ -128,17 +180,48 @@ impl VisionSide {
         let mut i = out.intent;
         let chosen = i.action;
         let cues = &self.cues;
+        let mut released_event = None;
         if let Some(c) = self.confirm.as_mut() {
+            let window = c.gate().config().window;
             let passed = c.filter(i.action, t).filter(|a| *a != Action::None);
-            let released = passed.is_none().then(|| c.poll(t)).flatten();
+            let released = match self.events.as_mut() {
+                Some(ev) if passed.is_none() => {
+                    let hold = &mut ev.hold;
+                    let r = c.poll_with(t, &mut |p| match hold.press(p, window) {
+                        Some(e) => {
+                            released_event = Some(e);
+                            true
+                        }
+                        None => false,
+                    });
+                    hold.expire(t, window);
+                    r
+                }
+                _ => passed.is_none().then(|| c.poll(t)).flatten(),
+            };
             if chosen != Action::None && passed.is_none() {
                 let _ = cues.send(Cue::ConfirmPending);
+                // The user's most recent look is the one a press confirms.
+                if let Some(ev) = self.events.as_mut() {
+                    ev.hold.clear();
+                }
             }
-            if released.is_some() {
+            if released.is_some() || released_event.is_some() {
                 let _ = cues.send(Cue::Confirmed);
             }
             i.action = passed.or(released).unwrap_or(Action::None);
         }
+        if let (Some(ev), Some(e)) = (self.events.as_ref(), released_event) {
+            ev.send(e, true);
+        }
+        if self.events.is_some() {
+            for &b in &out.fired_events {
+                if let Some(e) = vision.pipeline.event_activation(b, t.as_micros() * 1000) {
+                    self.fire_event(b, e, t);
+                }
+            }
+        }
+        let cues = &self.cues;
         // Off the RT thread, never blocking: a full cue queue drops and counts.
         if chosen != Action::None {
             if let Some(b) = out.hit {
@@ -165,5 +248,16 @@ impl VisionSide {
         i.seq = self.seq;
         i.stamp = t;
         i
+    }
+}
+
+impl Events {
+    fn send(&self, e: crate::events::EventActivation, confirmed: bool) {
+        if !confirmed {
+            EventCounters::add(&self.counters.activations, 1);
+        }
+        if !self.tx.send(e, confirmed) {
+            EventCounters::add(&self.counters.dropped_full, 1);
+        }
     }
 }

@@ -64,11 +64,11 @@ impl Lights {
         }
     }
 
-    /// Starts the program for `cue` and returns at once.
-    fn spawn(&self, cue: &Cue) -> std::io::Result<std::process::Child> {
+    /// Starts the program with `args` and returns at once.
+    fn spawn(&self, args: &[String]) -> std::io::Result<std::process::Child> {
         crate::sys::children::spawn(
             Command::new(&self.program)
-                .args(args(cue))
+                .args(args)
                 .stdin(Stdio::null())
                 .stdout(Stdio::null())
                 // Its complaints belong in the service's journal.
@@ -77,20 +77,26 @@ impl Lights {
     }
 
     pub fn fire(&mut self, cue: &Cue, now: Instant) {
+        self.fire_args(&args(cue), now);
+    }
+
+    /// Runs the program with `args` (the environment buttons' command output uses the
+    /// same bounded, shell-less runner).
+    pub fn fire_args(&mut self, args: &[String], now: Instant) {
         self.reap(now);
         if self.running.len() >= MAX_RUNNING {
             self.stats.skipped += 1;
-            tracing::debug!("lights: {MAX_RUNNING} runs still going, {cue:?} skipped");
+            tracing::debug!("lights: {MAX_RUNNING} runs still going, {args:?} skipped");
             return;
         }
-        let mut spawned = self.spawn(cue);
+        let mut spawned = self.spawn(args);
         // ETXTBSY: the program was just written (an update, or another thread of ours was
         // between fork and exec with it open); it clears within microseconds.
         for _ in 0..5 {
             match &spawned {
                 Err(e) if e.raw_os_error() == Some(libc::ETXTBSY) => {
                     std::thread::sleep(std::time::Duration::from_millis(2));
-                    spawned = self.spawn(cue);
+                    spawned = self.spawn(args);
                 }
                 _ => break,
             }

@@ -1,0 +1,436 @@
+//! The MQTT output against a real broker (Debian's mosquitto, started here on this
+//! helper's loopback addresses 127.0.2.x): one message per activation, Home Assistant
+//! discovery as valid JSON with the documented keys, the retained availability topic,
+//! QoS 1 redelivery after the broker dies with publishes unacknowledged, and a 10 s
+//! outage that is counted, bounded and recovered from. Waits are for conditions (with a
+//! generous limit for failure), never timed assertions.
+
+use std::collections::HashMap;
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant as StdInstant};
+
+use dgui::events::config::{EventsConfig, MqttConfig, OutputConfig, OutputKind};
+use dgui::events::counters::EventCounters;
+use dgui::events::dispatch::{Delivery, Dispatcher};
+use dgui::events::EventActivation;
+use dgui_rt::mode::{EStopReason, Mode};
+use dgui_rt::time::Instant;
+use rumqttc::{AsyncClient, Event, MqttOptions, Packet, QoS};
+
+const MOSQUITTO: &str = "/usr/sbin/mosquitto";
+
+struct Broker {
+    ip: &'static str,
+    conf: PathBuf,
+    child: Option<Child>,
+}
+
+impl Broker {
+    /// A broker with persistence (saved every second) in a fresh directory.
+    fn start(ip: &'static str, tag: &str) -> Option<Broker> {
+        if !Path::new(MOSQUITTO).exists() {
+            eprintln!("SKIP: {MOSQUITTO} missing (apt-get install mosquitto)");
+            return None;
+        }
+        let dir = std::env::temp_dir().join(format!("dgui-mqtt-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let conf = dir.join("mosquitto.conf");
+        std::fs::write(
+            &conf,
+            format!(
+                "listener 1883 {ip}\nallow_anonymous true\npersistence true\n\
+                 persistence_location {}/\nautosave_interval 1\nlog_dest stderr\n\
+                 log_type error\nlog_type warning\n",
+                dir.display()
+            ),
+        )
+        .unwrap();
+        let mut b = Broker {
+            ip,
+            conf,
+            child: None,
+        };
+        b.up();
+        Some(b)
+    }
+
+    fn up(&mut self) {
+        let child = Command::new(MOSQUITTO)
+            .arg("-c")
+            .arg(&self.conf)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .spawn()
+            .expect("mosquitto");
+        self.child = Some(child);
+        wait_for(Duration::from_secs(10), "the broker to listen", || {
+            TcpStream::connect((self.ip, 1883)).is_ok()
+        });
+    }
+
+    fn signal(&self, sig: libc::c_int) {
+        if let Some(c) = &self.child {
+            unsafe { libc::kill(c.id() as libc::pid_t, sig) };
+        }
+    }
+
+    /// Killed without a goodbye: what it had not saved is lost.
+    fn kill(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Drop for Broker {
+    fn drop(&mut self) {
+        self.signal(libc::SIGCONT);
+        self.kill();
+    }
+}
+
+fn wait_for(limit: Duration, what: &str, mut ok: impl FnMut() -> bool) {
+    let t0 = StdInstant::now();
+    while !ok() {
+        assert!(t0.elapsed() < limit, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Every message a subscriber saw, by topic (payload, retained).
+type Seen = Arc<Mutex<HashMap<String, Vec<(String, bool)>>>>;
+
+/// A subscriber on `filters` (QoS 1) that keeps reconnecting; `persistent`: its session
+/// (and queued QoS 1 messages) survives its own and the broker's restarts.
+fn subscriber(
+    rt: &tokio::runtime::Runtime,
+    ip: &str,
+    id: &str,
+    persistent: bool,
+    filters: &[&str],
+) -> (Seen, Arc<std::sync::atomic::AtomicBool>) {
+    let mut o = MqttOptions::new(id, ip, 1883);
+    o.set_clean_session(!persistent)
+        .set_keep_alive(Duration::from_secs(5));
+    let (client, mut el) = AsyncClient::new(o, 64);
+    let seen: Seen = Arc::default();
+    let subscribed = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (s, sub) = (seen.clone(), subscribed.clone());
+    let filters: Vec<String> = filters.iter().map(|f| f.to_string()).collect();
+    rt.spawn(async move {
+        loop {
+            match el.poll().await {
+                Ok(Event::Incoming(Packet::ConnAck(_))) => {
+                    for f in &filters {
+                        let _ = client.subscribe(f.clone(), QoS::AtLeastOnce).await;
+                    }
+                }
+                Ok(Event::Incoming(Packet::SubAck(_))) => sub.store(true, Ordering::Release),
+                Ok(Event::Incoming(Packet::Publish(p))) => {
+                    let payload = String::from_utf8_lossy(&p.payload).to_string();
+                    s.lock()
+                        .unwrap()
+                        .entry(p.topic.clone())
+                        .or_default()
+                        .push((payload, p.retain));
+                }
+                Ok(_) => {}
+                Err(_) => tokio::time::sleep(Duration::from_millis(50)).await,
+            }
+        }
+    });
+    wait_for(Duration::from_secs(10), "the subscription", || {
+        subscribed.load(Ordering::Acquire)
+    });
+    (seen, subscribed)
+}
+
+fn count(seen: &Seen, topic: &str) -> usize {
+    seen.lock().unwrap().get(topic).map_or(0, |v| v.len())
+}
+
+fn mqtt_output(
+    ip: &str,
+    id: &str,
+    events: &[&str],
+    interval_ms: u64,
+) -> (OutputConfig, MqttConfig) {
+    let m = MqttConfig {
+        host: ip.into(),
+        port: 1883,
+        client_id: id.into(),
+        keep_alive_s: 2,
+        backoff_min_ms: 100,
+        backoff_max_ms: 1000,
+        ..MqttConfig::default()
+    };
+    let mut o = OutputConfig::new("home", OutputKind::Mqtt(m.clone()));
+    o.events = events.iter().map(|e| e.to_string()).collect();
+    o.min_interval_ms = interval_ms;
+    (o, m)
+}
+
+fn act(event: &str, at_ms: u64) -> Delivery {
+    Delivery {
+        ev: EventActivation {
+            event: event.into(),
+            button_id: "L".into(),
+            label: Some("Lamp".into()),
+            at_ns: at_ms * 1_000_000,
+        },
+        confirmed: false,
+    }
+}
+
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+fn g(c: &std::sync::atomic::AtomicU64) -> u64 {
+    c.load(Ordering::Relaxed)
+}
+
+#[test]
+fn mqtt_one_message_per_activation_discovery_and_availability() {
+    let Some(broker) = Broker::start("127.0.2.1", "once") else {
+        return;
+    };
+    let rt = runtime();
+    let (seen, _) = subscriber(&rt, broker.ip, "ha", false, &["dgui/#", "homeassistant/#"]);
+    let (o, m) = mqtt_output(broker.ip, "dgui-once", &["lamp", "C#3"], 1000);
+    let cfg = EventsConfig {
+        queue: 64,
+        record: None,
+        outputs: vec![o],
+    };
+    let (stop_tx, stop) = tokio::sync::watch::channel(false);
+    let counters = Arc::new(EventCounters::default());
+    let (mut d, tasks) = Dispatcher::start(&cfg, &[], counters.clone(), stop, rt.handle()).unwrap();
+    wait_for(Duration::from_secs(10), "the connection", || {
+        g(&counters.mqtt_connected) == 1
+    });
+    // 5 lamp presses 2 s apart (robot time), each followed by a lingering re-fire inside
+    // the 1 s interval; 3 of the piano key; one in E-stop (refused by default); and one
+    // for an event the output does not list.
+    let mut t = 0;
+    for _ in 0..5 {
+        t += 2000;
+        d.handle(&act("lamp", t), Mode::Armed, Instant::from_millis(t));
+        d.handle(
+            &act("lamp", t + 400),
+            Mode::Disarmed,
+            Instant::from_millis(t),
+        );
+    }
+    for _ in 0..3 {
+        t += 2000;
+        d.handle(&act("C#3", t), Mode::Paused, Instant::from_millis(t));
+    }
+    t += 5000;
+    d.handle(
+        &act("lamp", t),
+        Mode::EStop(EStopReason::Force),
+        Instant::from_millis(t),
+    );
+    d.handle(&act("door", t), Mode::Armed, Instant::from_millis(t));
+    assert_eq!(g(&counters.sent), 8);
+    assert_eq!(g(&counters.rate_limited), 5);
+    assert_eq!(g(&counters.mode_refused), 1);
+    let lamp = "dgui/event/lamp";
+    let key = "dgui/event/C_233";
+    wait_for(
+        Duration::from_secs(10),
+        "8 presses at the subscriber",
+        || count(&seen, lamp) == 5 && count(&seen, key) == 3,
+    );
+    // Every publish acknowledged ⇒ nothing more is coming.
+    let out = match d.outputs().next().unwrap().1 {
+        dgui::events::dispatch::Output::Mqtt(m) => m,
+        _ => unreachable!(),
+    };
+    wait_for(Duration::from_secs(10), "the PUBACKs", || {
+        out.outstanding() == 0
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(count(&seen, lamp), 5, "one message per activation");
+    assert_eq!(count(&seen, key), 3);
+    assert_eq!(count(&seen, "dgui/event/door"), 0);
+    assert!(seen.lock().unwrap()[lamp]
+        .iter()
+        .all(|(p, r)| p == "press" && !r));
+
+    // Discovery: one retained device trigger per event, valid JSON with HA's keys.
+    for (ev, level) in [("lamp", "lamp"), ("C#3", "C_233")] {
+        let topic = format!("homeassistant/device_automation/dgui-once/{level}/config");
+        let msgs = seen
+            .lock()
+            .unwrap()
+            .get(&topic)
+            .cloned()
+            .unwrap_or_default();
+        assert!(!msgs.is_empty(), "no discovery for {ev} on {topic}");
+        let j: serde_json::Value = serde_json::from_str(&msgs[0].0).expect("valid JSON");
+        assert_eq!(j["automation_type"], "trigger");
+        assert_eq!(j["topic"], format!("dgui/event/{level}"));
+        assert_eq!(j["type"], "button_short_press");
+        assert_eq!(j["subtype"], ev);
+        assert_eq!(j["payload"], "press");
+        let dev = &j["device"];
+        assert!(
+            dev["identifiers"].as_array().is_some_and(|a| !a.is_empty()),
+            "{j}"
+        );
+        assert_eq!(dev["name"], m.device_name);
+        assert!(
+            dev["manufacturer"].is_string() && dev["model"].is_string(),
+            "{j}"
+        );
+    }
+    // Retained: a subscriber arriving later (Home Assistant restarting) still gets them.
+    let (late, _) = subscriber(
+        &rt,
+        broker.ip,
+        "ha-late",
+        false,
+        &["homeassistant/#", "dgui/availability"],
+    );
+    wait_for(Duration::from_secs(10), "the retained discovery", || {
+        count(
+            &late,
+            "homeassistant/device_automation/dgui-once/lamp/config",
+        ) == 1
+            && count(&late, "dgui/availability") == 1
+    });
+    assert_eq!(
+        late.lock().unwrap()["dgui/availability"][0],
+        ("online".to_string(), true)
+    );
+    // A clean stop says offline (retained).
+    stop_tx.send(true).unwrap();
+    for t in tasks {
+        rt.block_on(t).unwrap();
+    }
+    wait_for(Duration::from_secs(10), "offline", || {
+        late.lock().unwrap()["dgui/availability"]
+            .last()
+            .is_some_and(|(p, _)| p == "offline")
+    });
+}
+
+#[test]
+fn mqtt_qos1_unacked_publishes_are_redelivered_after_a_broker_restart() {
+    let Some(mut broker) = Broker::start("127.0.2.2", "redeliver") else {
+        return;
+    };
+    let rt = runtime();
+    // A persistent subscriber: the broker keeps its subscription and queues for it.
+    let (seen, _) = subscriber(&rt, broker.ip, "counter", true, &["dgui/event/#"]);
+    let (o, _) = mqtt_output(broker.ip, "dgui-redeliver", &["lamp"], 0);
+    let cfg = EventsConfig {
+        queue: 64,
+        record: None,
+        outputs: vec![o],
+    };
+    let (_stop_tx, stop) = tokio::sync::watch::channel(false);
+    let counters = Arc::new(EventCounters::default());
+    let (mut d, _tasks) =
+        Dispatcher::start(&cfg, &[], counters.clone(), stop, rt.handle()).unwrap();
+    wait_for(Duration::from_secs(10), "the connection", || {
+        g(&counters.mqtt_connected) == 1 && g(&counters.acked) >= 2
+    });
+    // Let the broker's autosave (1 s) store the subscriber's session.
+    std::thread::sleep(Duration::from_millis(1500));
+    // The broker freezes: the publishes reach its socket but are never acknowledged...
+    broker.signal(libc::SIGSTOP);
+    for i in 0..3 {
+        d.handle(&act("lamp", 1000 * i), Mode::Armed, Instant::from_millis(i));
+    }
+    assert_eq!(g(&counters.sent), 3);
+    std::thread::sleep(Duration::from_millis(300));
+    let acked_before = g(&counters.acked);
+    // ... and dies with them.
+    broker.kill();
+    assert_eq!(
+        count(&seen, "dgui/event/lamp"),
+        0,
+        "the frozen broker delivered"
+    );
+    let connects = g(&counters.mqtt_connects);
+    broker.up();
+    wait_for(Duration::from_secs(15), "the re-sent presses", || {
+        count(&seen, "dgui/event/lamp") >= 3
+    });
+    assert!(g(&counters.mqtt_connects) > connects);
+    assert!(g(&counters.mqtt_failures) >= 1);
+    assert!(g(&counters.acked) >= acked_before + 3);
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(count(&seen, "dgui/event/lamp"), 3, "each press once");
+}
+
+#[test]
+fn mqtt_broker_down_10s_is_counted_bounded_and_recovered() {
+    let Some(mut broker) = Broker::start("127.0.2.3", "outage") else {
+        return;
+    };
+    let rt = runtime();
+    let (o, _) = mqtt_output(broker.ip, "dgui-outage", &["lamp"], 0);
+    let cfg = EventsConfig {
+        queue: 8,
+        record: None,
+        outputs: vec![o],
+    };
+    let (_stop_tx, stop) = tokio::sync::watch::channel(false);
+    let counters = Arc::new(EventCounters::default());
+    let (mut d, _tasks) =
+        Dispatcher::start(&cfg, &[], counters.clone(), stop, rt.handle()).unwrap();
+    let out_done = |d: &Dispatcher| match d.outputs().next().unwrap().1 {
+        dgui::events::dispatch::Output::Mqtt(m) => m.outstanding(),
+        _ => unreachable!(),
+    };
+    wait_for(Duration::from_secs(10), "the connection", || {
+        g(&counters.mqtt_connected) == 1 && out_done(&d) == 0
+    });
+    broker.kill();
+    // 20 presses over 10 s of outage: the first 8 wait (the bound), 12 are dropped.
+    let t0 = StdInstant::now();
+    for i in 0..20u64 {
+        d.handle(&act("lamp", 1000 * i), Mode::Armed, Instant::from_millis(i));
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    assert!(t0.elapsed() >= Duration::from_secs(10));
+    assert_eq!(g(&counters.mqtt_connected), 0);
+    assert!(
+        g(&counters.mqtt_failures) >= 2,
+        "{}",
+        g(&counters.mqtt_failures)
+    );
+    assert_eq!(g(&counters.sent), 8);
+    assert_eq!(g(&counters.dropped_full), 12);
+    assert_eq!(out_done(&d), 8);
+    broker.up();
+    wait_for(Duration::from_secs(15), "the reconnection", || {
+        g(&counters.mqtt_connected) == 1 && out_done(&d) == 0
+    });
+    // And it works again: a new press reaches a subscriber.
+    let (seen, _) = subscriber(&rt, broker.ip, "after", false, &["dgui/event/#"]);
+    d.handle(
+        &act("lamp", 100_000),
+        Mode::Armed,
+        Instant::from_millis(100),
+    );
+    wait_for(
+        Duration::from_secs(10),
+        "the press after the outage",
+        || count(&seen, "dgui/event/lamp") == 1,
+    );
+}
