@@ -179,3 +179,96 @@ fn events_record_replays_to_the_same_decisions() {
     assert!(!dgui::events::record::replay(&other, &lines).is_empty());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The command output runs the integrator's program with the event as plain arguments
+/// (no shell: nothing in a name or label is interpreted) and kills one that overstays.
+#[test]
+fn event_command_output_runs_the_program_without_a_shell_and_kills_it_at_its_timeout() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = std::env::temp_dir().join(format!("dgui-evcmd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("args.txt");
+    let prog = dir.join("lamp.sh");
+    std::fs::write(
+        &prog,
+        format!(
+            "#!/bin/sh\nfor a in \"$@\"; do printf '%s|' \"$a\" >> {}; done\necho >> {}\n[ \"$2\" = slow ] && sleep 10\nexit 0\n",
+            out.display(),
+            out.display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&prog, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let mut o = OutputConfig::new(
+        "cmd",
+        OutputKind::Command(CommandConfig {
+            program: prog.clone(),
+            timeout_ms: 200,
+        }),
+    );
+    o.min_interval_ms = 0;
+    let cfg = EventsConfig {
+        queue: 8,
+        record: None,
+        outputs: vec![o],
+    };
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let (_tx, shut) = tokio::sync::watch::channel(false);
+    let counters = std::sync::Arc::new(EventCounters::default());
+    let (mut d, _) = Dispatcher::start(&cfg, &[], counters.clone(), shut, rt.handle()).unwrap();
+    let t0 = dgui_rt::time::monotonic_now();
+    let lamp = EventActivation {
+        event: "lamp".into(),
+        button_id: "L".into(),
+        label: Some("Lamp; rm -rf $HOME".into()),
+        at_ns: 1,
+    };
+    d.handle(
+        &Delivery {
+            ev: lamp,
+            confirmed: false,
+        },
+        Mode::Armed,
+        t0,
+    );
+    let slow = EventActivation {
+        event: "slow".into(),
+        button_id: "S".into(),
+        label: None,
+        at_ns: 2,
+    };
+    d.handle(
+        &Delivery {
+            ev: slow,
+            confirmed: false,
+        },
+        Mode::Armed,
+        t0,
+    );
+    let start = std::time::Instant::now();
+    loop {
+        d.poll(dgui_rt::time::monotonic_now());
+        let text = std::fs::read_to_string(&out).unwrap_or_default();
+        if text.lines().count() >= 2
+            && counters
+                .command_failed
+                .load(std::sync::atomic::Ordering::Relaxed)
+                >= 1
+        {
+            assert!(
+                text.lines()
+                    .any(|l| l == "event|lamp|L|Lamp; rm -rf $HOME|"),
+                "{text}"
+            );
+            assert!(text.lines().any(|l| l == "event|slow|S|"), "{text}");
+            break;
+        }
+        assert!(start.elapsed().as_secs() < 10, "{text}");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert_eq!(counters.sent.load(std::sync::atomic::Ordering::Relaxed), 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -434,3 +434,62 @@ fn mqtt_broker_down_10s_is_counted_bounded_and_recovered() {
         || count(&seen, "dgui/event/lamp") == 1,
     );
 }
+
+/// The service's path with a stand-in for the pipeline: the vision side fires an event
+/// button, the dispatcher thread gates it in the executive's mode and the broker gets
+/// it (the real pipeline's `fired_events` feed `fire_event` the same way).
+#[test]
+fn mqtt_vision_side_event_reaches_the_broker_through_the_dispatcher() {
+    let Some(broker) = Broker::start("127.0.2.4", "e2e") else {
+        return;
+    };
+    let rt = runtime();
+    let (seen, _) = subscriber(&rt, broker.ip, "e2e-sub", false, &["dgui/event/#"]);
+    let (o, _) = mqtt_output(broker.ip, "dgui-e2e", &[], 1000);
+    let cfg = EventsConfig {
+        queue: 64,
+        record: None,
+        outputs: vec![o],
+    };
+    let (_stop_tx, stop) = tokio::sync::watch::channel(false);
+    let counters = Arc::new(EventCounters::default());
+    let (mut d, _tasks) =
+        Dispatcher::start(&cfg, &[], counters.clone(), stop, rt.handle()).unwrap();
+    let (tx, rx) = dgui::events::dispatch::channel(dgui::events::dispatch::INBOX);
+    let (cues, _crx) = dgui::feedback::cues::channel(8);
+    let mut side = dgui::exec::vision_side::VisionSide::new(None, cues).with_events(
+        tx,
+        counters.clone(),
+        false,
+    );
+    let health = Arc::new(dgui_rt::health::Health::new());
+    let h = health.clone();
+    let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let dn = done.clone();
+    let th = std::thread::spawn(move || {
+        d.run(&rx, &|| h.mode(), &dgui_rt::time::monotonic_now, &|| {
+            dn.load(Ordering::Acquire)
+        })
+    });
+    // Disarmed (boot): works by default. The lingering second look is rate-limited.
+    side.fire_event(3, act("lamp", 1000).ev, Instant::from_millis(1000));
+    side.fire_event(3, act("lamp", 1300).ev, Instant::from_millis(1300));
+    wait_for(Duration::from_secs(5), "the first two handled", || {
+        g(&counters.sent) + g(&counters.rate_limited) == 2
+    });
+    // E-stop: refused by default.
+    health.set_mode(Mode::EStop(EStopReason::Operator));
+    side.fire_event(3, act("lamp", 5000).ev, Instant::from_millis(5000));
+    wait_for(Duration::from_secs(5), "the refusal", || {
+        g(&counters.mode_refused) == 1
+    });
+    health.set_mode(Mode::Armed);
+    side.fire_event(3, act("lamp", 9000).ev, Instant::from_millis(9000));
+    wait_for(Duration::from_secs(10), "two presses at the broker", || {
+        count(&seen, "dgui/event/lamp") == 2
+    });
+    assert_eq!(g(&counters.activations), 4);
+    assert_eq!(g(&counters.sent), 2);
+    done.store(true, Ordering::Release);
+    th.join().unwrap();
+}

@@ -322,4 +322,28 @@ mod tests {
         assert_eq!(reply["success_rate"], 0.97);
         assert_eq!(reply["estop"], "low-success-rate");
     }
+
+    #[test]
+    fn status_shows_an_unreachable_mqtt_broker_and_the_event_counters() {
+        let h = Health::new();
+        let v = VisionHealth::new();
+        let line = status_line(&Snapshot::read(&h, &v), Verdict::Healthy);
+        assert!(!line.contains("MQTT"), "{line}");
+        v.events.mqtt_outputs.store(1, Ordering::Relaxed);
+        v.events.mqtt_failures.store(5, Ordering::Relaxed);
+        v.events.dropped_full.store(2, Ordering::Relaxed);
+        let s = Snapshot::read(&h, &v);
+        let line = status_line(&s, Verdict::Healthy);
+        assert!(
+            line.contains("MQTT broker unreachable (5 failed attempts)"),
+            "{line}"
+        );
+        let reply = serde_json::to_value(StatusReply::new(&s)).unwrap();
+        assert_eq!(reply["events"]["mqtt_connected"], 0);
+        assert_eq!(reply["events"]["mqtt_failures"], 5);
+        assert_eq!(reply["events"]["dropped_full"], 2);
+        v.events.mqtt_connected.store(1, Ordering::Relaxed);
+        let line = status_line(&Snapshot::read(&h, &v), Verdict::Healthy);
+        assert!(!line.contains("MQTT"), "{line}");
+    }
 }

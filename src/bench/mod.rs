@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::Subcommand;
 
 pub mod core;
+pub mod event_storm;
 pub mod gaze;
 pub mod robot_link;
 pub mod rt_loop;

@@ -32,6 +32,16 @@ pub struct Args {
     /// Skip cyclictest even if it is installed.
     #[arg(long)]
     no_cyclictest: bool,
+    /// Fire environment-button activations through the dispatcher and the MQTT output
+    /// to a local mosquitto while the loop runs (compare with a run without it).
+    #[arg(long)]
+    event_storm: bool,
+    /// Activations per second of the storm.
+    #[arg(long, default_value_t = 1000)]
+    event_rate: u32,
+    /// Loopback address of the storm's broker.
+    #[arg(long, default_value = "127.0.2.200")]
+    event_broker: Ipv4Addr,
 }
 
 /// Lateness samples in µs, preallocated so recording never allocates on the RT thread.
@@ -231,6 +241,14 @@ fn report_cyclictest(child: Option<std::process::Child>, label: &str) {
 
 pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     let n = (a.seconds as usize + 2) * 1000;
+    let storm = if a.event_storm {
+        Some(super::event_storm::Storm::start(
+            &a.event_broker.to_string(),
+            a.event_rate,
+        )?)
+    } else {
+        None
+    };
 
     let ct = if a.no_cyclictest {
         None
@@ -303,5 +321,8 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         report_cyclictest(ct, "sim_panda");
     }
     sim.shutdown();
+    if let Some(s) = storm {
+        s.finish();
+    }
     Ok(ExitCode::SUCCESS)
 }

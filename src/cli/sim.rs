@@ -72,6 +72,10 @@ pub struct Args {
     /// `press-into-table:N:MM` for another depth).
     #[arg(long, value_parser = parse_fault)]
     pub fault: Option<Fault>,
+    /// Real clock only: send the environment buttons' activations (the "lamp" card) to
+    /// this MQTT broker, `host[:port]` (Home Assistant discovery on).
+    #[arg(long, value_name = "ADDR")]
+    pub mqtt: Option<String>,
 }
 
 fn parse_fault(s: &str) -> Result<Fault, String> {
@@ -137,6 +141,7 @@ impl Args {
             verbose: self.verbose && !self.json,
             progress_stderr: false,
             fault: self.fault,
+            mqtt: self.mqtt.clone(),
         }
     }
 }
@@ -149,9 +154,16 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
                 a.record.is_none(),
                 "--record needs --clock virtual (real-time sessions record through dgui.toml)"
             );
+            if let Some(b) = &a.mqtt {
+                eprintln!("environment buttons' activations go to the MQTT broker {b}");
+            }
             run_session(&a.session(), super::wiring::production)?
         }
         Clock::Virtual => {
+            anyhow::ensure!(
+                a.mqtt.is_none(),
+                "--mqtt needs --clock real (the lockstep session runs no service hooks)"
+            );
             let v = run_virtual(&a.session(), a.record.as_deref())?;
             print_stages(&v);
             v.result

@@ -261,3 +261,57 @@ impl Events {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::Ordering;
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::events::dispatch::{channel, Delivery};
+    use crate::events::EventActivation;
+
+    fn lamp(at_ms: u64) -> EventActivation {
+        EventActivation {
+            event: "lamp".into(),
+            button_id: "L".into(),
+            label: Some("Lamp".into()),
+            at_ns: at_ms * 1_000_000,
+        }
+    }
+
+    #[test]
+    fn fired_event_buttons_reach_the_dispatcher_and_a_full_inbox_is_counted() {
+        let (cues, mut crx) = crate::feedback::cues::channel(8);
+        let (tx, rx) = channel(2);
+        let counters: Arc<EventCounters> = Arc::default();
+        let mut side = VisionSide::new(None, cues).with_events(tx, counters.clone(), false);
+        for i in 0..3 {
+            side.fire_event(7, lamp(i), Instant::from_millis(i));
+        }
+        for i in 0..2 {
+            assert_eq!(
+                rx.try_recv().unwrap(),
+                Delivery {
+                    ev: lamp(i),
+                    confirmed: false
+                }
+            );
+        }
+        assert!(rx.try_recv().is_err());
+        assert_eq!(counters.activations.load(Ordering::Relaxed), 3);
+        assert_eq!(counters.dropped_full.load(Ordering::Relaxed), 1);
+        // The user hears the press like any discrete button's.
+        assert_eq!(
+            crx.try_recv(),
+            Some(Cue::Activation {
+                button: 7,
+                kind: ActivationKind::Discrete
+            })
+        );
+        // Without event outputs nothing is sent or counted.
+        let (cues, _crx) = crate::feedback::cues::channel(8);
+        let mut plain = VisionSide::new(None, cues);
+        plain.fire_event(7, lamp(9), Instant::from_millis(9));
+    }
+}

@@ -147,6 +147,23 @@ socket = "{}"
     })
 }
 
+/// `dgui sim --mqtt BROKER`: the environment buttons' activations to that broker (Home
+/// Assistant discovery on), appended to the generated dgui.toml.
+pub fn append_mqtt(config: &Path, broker: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(config)
+        .with_context(|| format!("opening {}", config.display()))?;
+    // A TOML basic string: the broker is the user's text.
+    let quoted = serde_json::to_string(broker)?;
+    write!(
+        f,
+        "\n[[events.output]]\nkind = \"mqtt\"\nname = \"sim\"\nbroker = {quoted}\nclient_id = \"dgui-sim\"\n"
+    )
+    .with_context(|| format!("writing {}", config.display()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

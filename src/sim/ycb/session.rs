@@ -65,6 +65,8 @@ pub struct SessionOptions {
     pub progress_stderr: bool,
     /// A fault injected into the simulated world (virtual clock only).
     pub fault: Option<Fault>,
+    /// An MQTT broker (`host[:port]`) the environment buttons' activations go to.
+    pub mqtt: Option<String>,
 }
 
 /// Faults the virtual-clock session can inject, to reproduce a situation seen in the field
@@ -100,6 +102,7 @@ impl Default for SessionOptions {
             verbose: false,
             progress_stderr: false,
             fault: None,
+            mqtt: None,
         }
     }
 }
@@ -257,6 +260,9 @@ fn run_in(
         &cam,
         &config_gen::ycb_layout_text(),
     )?;
+    if let Some(broker) = &o.mqtt {
+        config_gen::append_mqtt(&generated.config, broker)?;
+    }
     let loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
     let iface = Interface::load(&generated.layout)
