@@ -21,6 +21,9 @@ use dgui_rt::mode::{EStopReason, Mode};
 use dgui_rt::time::Instant;
 use rumqttc::{AsyncClient, Event, MqttOptions, Packet, QoS};
 
+#[path = "appliance_common/mod.rs"]
+mod common;
+
 const MOSQUITTO: &str = "/usr/sbin/mosquitto";
 
 struct Broker {
@@ -492,4 +495,90 @@ fn mqtt_vision_side_event_reaches_the_broker_through_the_dispatcher() {
     assert_eq!(g(&counters.sent), 2);
     done.store(true, Ordering::Release);
     th.join().unwrap();
+}
+
+/// The service as installed (`dgui run`, production hooks, the loopback robot) with an
+/// MQTT output whose broker is not there: the service runs, `ctl status` shows the
+/// broker down and counts the attempts; once the broker appears the output connects and
+/// announces itself, and a clean stop says offline.
+#[test]
+fn mqtt_broker_down_is_visible_in_ctl_status_and_nothing_else_is_affected() {
+    use std::io::Write;
+    let dir = common::Scratch::new("ev-svc");
+    let config = dir.valid_config();
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&config)
+        .unwrap();
+    write!(
+        f,
+        "\n[[events.output]]\nkind = \"mqtt\"\nbroker = \"127.0.2.5:1883\"\nclient_id = \"dgui-svc\"\nbackoff_min_ms = 100\nbackoff_max_ms = 400\n"
+    )
+    .unwrap();
+    drop(f);
+    let log = dir.path("stderr.log");
+    let mut child = Command::new(common::DGUI)
+        .args(["run", "--engine", "loopback", "--config"])
+        .arg(&config)
+        .env_remove("NOTIFY_SOCKET")
+        .env_remove("WATCHDOG_USEC")
+        .env("RUST_LOG", "info")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    let sock = dir.path("run/control");
+    let status = || {
+        if !sock.exists() {
+            return serde_json::Value::Null;
+        }
+        common::json(&common::control_request(&sock, "status"))
+    };
+    wait_for(
+        Duration::from_secs(30),
+        "status with the broker down",
+        || {
+            let s = status();
+            s["events"]["mqtt_outputs"] == 1
+                && s["events"]["mqtt_connected"] == 0
+                && s["events"]["mqtt_failures"].as_u64().unwrap_or(0) >= 2
+        },
+    );
+    let s = status();
+    assert_eq!(s["ok"], true, "{s}");
+    assert_eq!(s["mode"], "disarmed", "{s}");
+    assert_eq!(s["rt_stopped"], false, "{s}");
+    let hb = s["heartbeat"].as_u64().unwrap();
+    wait_for(Duration::from_secs(10), "the RT loop beating on", || {
+        status()["heartbeat"].as_u64().unwrap_or(0) > hb + 100
+    });
+    // The broker comes up: the output connects and announces itself.
+    let Some(broker) = Broker::start("127.0.2.5", "svc") else {
+        let _ = child.kill();
+        let _ = child.wait();
+        return;
+    };
+    wait_for(Duration::from_secs(20), "the connection", || {
+        status()["events"]["mqtt_connected"] == 1
+    });
+    let rt = runtime();
+    let (seen, _) = subscriber(&rt, broker.ip, "svc-watch", false, &["dgui/availability"]);
+    wait_for(Duration::from_secs(10), "online", || {
+        seen.lock()
+            .unwrap()
+            .get("dgui/availability")
+            .is_some_and(|v| v.iter().any(|(p, r)| p == "online" && *r))
+    });
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    wait_for(Duration::from_secs(20), "the service to stop", || {
+        child.try_wait().unwrap().is_some()
+    });
+    wait_for(Duration::from_secs(10), "offline", || {
+        seen.lock().unwrap()["dgui/availability"]
+            .last()
+            .is_some_and(|(p, _)| p == "offline")
+    });
+    let text = std::fs::read_to_string(&log).unwrap_or_default();
+    assert!(text.contains("MQTT broker 127.0.2.5:1883"), "{text}");
 }
