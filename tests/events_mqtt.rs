@@ -582,3 +582,140 @@ fn mqtt_broker_down_is_visible_in_ctl_status_and_nothing_else_is_affected() {
     let text = std::fs::read_to_string(&log).unwrap_or_default();
     assert!(text.contains("MQTT broker 127.0.2.5:1883"), "{text}");
 }
+
+/// The whole vision-side path: a layout with an `event:lamp` button, ideal marker
+/// observations, gaze held on the button — the pipeline fires it once on the rising edge
+/// of the discrete dwell, the vision side hands the activation over, the dispatcher
+/// publishes it and a subscriber counts exactly one message; the arm gets no action.
+#[test]
+fn mqtt_an_event_button_looked_at_reaches_the_broker_through_the_real_pipeline() {
+    use dgui::gaze::{GazeEvent, GazeSample};
+    use dgui::interface::{ButtonAction, DwellKind, VisionConfig};
+    use dgui::render::art::Placed;
+    use dgui::render::synth::Stage;
+    use dgui::vision::detect::{Detections, MarkerObs};
+    use dgui::vision::project::centre_pixel;
+
+    let Some(broker) = Broker::start("127.0.2.6", "pipeline") else {
+        return;
+    };
+    let rt = runtime();
+    let (seen, _) = subscriber(&rt, broker.ip, "pipe-sub", false, &["dgui/event/#"]);
+    let mut vc = VisionConfig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("config/layouts/default.toml"),
+    )
+    .unwrap();
+    let i = vc.interface.button_index("arm").unwrap();
+    {
+        let b = &mut vc.interface.buttons[i];
+        b.action = ButtonAction::Event;
+        b.event = Some("lamp".into());
+        b.label = Some("Lamp".into());
+        b.dwell = DwellKind::Discrete;
+        b.latch = false;
+    }
+    assert_eq!(
+        dgui::exec::events_hook::layout_events(&vc.interface),
+        ["lamp"]
+    );
+    let stage = Stage::looking_at_table();
+    let layout = vc.interface.groups();
+    let poses = stage.poses();
+    let placed = Placed {
+        iface: &vc.interface,
+        layout: &layout,
+        poses: &poses,
+    };
+    let mut det = Detections::default();
+    for id in vc.interface.marker_ids() {
+        let (Some(w), Some(c)) = (
+            placed.marker_world(id),
+            placed.marker_corners(&vc.camera, &stage.camera, id),
+        ) else {
+            continue;
+        };
+        det.markers.push(MarkerObs {
+            id,
+            corners: c.map(|p| [p[0] as f32, p[1] as f32]),
+            cam_t_marker: stage.camera.inverse() * w,
+            side_m: vc.interface.markers.side_of(id),
+            reproj_px: 0.0,
+        });
+    }
+    let pose = stage.camera.inverse() * placed.button_world(i).unwrap();
+    let gp = vc
+        .camera
+        .pixel_to_gaze(centre_pixel(&vc.camera, &pose).unwrap());
+
+    let (o, _) = mqtt_output(broker.ip, "dgui-pipe", &[], 1000);
+    let cfg = EventsConfig {
+        queue: 64,
+        record: None,
+        outputs: vec![o],
+    };
+    let (_stop_tx, stop) = tokio::sync::watch::channel(false);
+    let counters = Arc::new(EventCounters::default());
+    let (mut d, _tasks) = Dispatcher::start(
+        &cfg,
+        &dgui::exec::events_hook::layout_events(&vc.interface),
+        counters.clone(),
+        stop,
+        rt.handle(),
+    )
+    .unwrap();
+    let (tx, rx) = dgui::events::dispatch::channel(dgui::events::dispatch::INBOX);
+    let (cues, _crx) = dgui::feedback::cues::channel(64);
+    let mut side = dgui::exec::vision_side::VisionSide::new(None, cues).with_events(
+        tx,
+        counters.clone(),
+        false,
+    );
+    let mut vision =
+        dgui::vision::pipeline::Vision::new(&vc, dgui::vision::detect::DetectorOptions::default())
+            .unwrap();
+    let (settings, _srx) = dgui_rt::queue::channel::<dgui_rt::settings::Settings, 8>();
+    let mut users =
+        dgui::exec::user_side::UserSide::new(&dgui::config::Config::default(), settings);
+    let (mut intents, mut irx) = dgui_rt::queue::channel::<dgui_rt::intent::Intent, 256>();
+    let vh = dgui::contract::vision_health::VisionHealth::new();
+    // 3 s of gaze on the lamp at 50 Hz, frames at 25 Hz: one rising edge.
+    for k in 0..150u64 {
+        let t = Instant::from_millis(k * 20);
+        if k % 2 == 0 {
+            vision.pipeline.on_frame(t, &det);
+        }
+        let e = GazeEvent::Gaze(GazeSample {
+            t,
+            device_ts: k * 20_000,
+            gidx: k,
+            gp: Some(gp),
+            valid: true,
+        });
+        assert!(side
+            .on_event(e, &mut vision, &mut users, &mut intents, &vh)
+            .is_none());
+    }
+    while let Some(i) = irx.pop() {
+        assert_eq!(i.action, dgui_rt::intent::Action::None);
+        assert_eq!(i.v, [0.0; 3]);
+    }
+    assert_eq!(g(&counters.activations), 1);
+    let delivery = rx.try_recv().unwrap();
+    assert_eq!(
+        (delivery.ev.event.as_str(), delivery.ev.button_id.as_str()),
+        ("lamp", "arm")
+    );
+    assert_eq!(delivery.ev.at_ns, 800 * 1_000_000);
+    d.handle(&delivery, Mode::Disarmed, Instant::from_millis(800));
+    wait_for(Duration::from_secs(10), "the lamp at the broker", || {
+        count(&seen, "dgui/event/lamp") == 1
+    });
+    let out = match d.outputs().next().unwrap().1 {
+        dgui::events::dispatch::Output::Mqtt(m) => m,
+        _ => unreachable!(),
+    };
+    wait_for(Duration::from_secs(10), "the PUBACKs", || {
+        out.outstanding() == 0
+    });
+    assert_eq!(count(&seen, "dgui/event/lamp"), 1);
+}

@@ -22,8 +22,8 @@ impl EventsHook {
     }
 }
 
-/// The event names announced to Home Assistant at connect: every output's list (an
-/// output listing none acts on every event and announces each on first use).
+/// The event names announced to Home Assistant at connect: the layout's event buttons
+/// and every output's list (an event met later is announced on its first use).
 pub fn known_events(cfg: &Config) -> Vec<String> {
     let mut v: Vec<String> = cfg
         .events
@@ -31,6 +31,10 @@ pub fn known_events(cfg: &Config) -> Vec<String> {
         .iter()
         .flat_map(|o| o.events.iter().cloned())
         .collect();
+    // A layout the vision hook cannot load is its error to report, not ours.
+    if let Ok(vc) = super::vision_hook::vision_config(cfg) {
+        v.extend(layout_events(&vc.interface));
+    }
     v.sort();
     v.dedup();
     v
@@ -70,4 +74,14 @@ impl ServiceHook for EventsHook {
             Ok(())
         })
     }
+}
+
+/// The event names of a layout's event buttons (the button id when it names none).
+pub fn layout_events(iface: &crate::interface::Interface) -> Vec<String> {
+    iface
+        .buttons
+        .iter()
+        .filter(|b| b.action.is_event())
+        .map(|b| b.event.clone().unwrap_or_else(|| b.id.clone()))
+        .collect()
 }
