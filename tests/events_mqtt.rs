@@ -590,63 +590,13 @@ fn mqtt_broker_down_is_visible_in_ctl_status_and_nothing_else_is_affected() {
 #[test]
 fn mqtt_an_event_button_looked_at_reaches_the_broker_through_the_real_pipeline() {
     use dgui::gaze::{GazeEvent, GazeSample};
-    use dgui::interface::{ButtonAction, DwellKind, VisionConfig};
-    use dgui::render::art::Placed;
-    use dgui::render::synth::Stage;
-    use dgui::vision::detect::{Detections, MarkerObs};
-    use dgui::vision::project::centre_pixel;
 
     let Some(broker) = Broker::start("127.0.2.6", "pipeline") else {
         return;
     };
     let rt = runtime();
     let (seen, _) = subscriber(&rt, broker.ip, "pipe-sub", false, &["dgui/event/#"]);
-    let mut vc = VisionConfig::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("config/layouts/default.toml"),
-    )
-    .unwrap();
-    let i = vc.interface.button_index("arm").unwrap();
-    {
-        let b = &mut vc.interface.buttons[i];
-        b.action = ButtonAction::Event;
-        b.event = Some("lamp".into());
-        b.label = Some("Lamp".into());
-        b.dwell = DwellKind::Discrete;
-        b.latch = false;
-    }
-    assert_eq!(
-        dgui::exec::events_hook::layout_events(&vc.interface),
-        ["lamp"]
-    );
-    let stage = Stage::looking_at_table();
-    let layout = vc.interface.groups();
-    let poses = stage.poses();
-    let placed = Placed {
-        iface: &vc.interface,
-        layout: &layout,
-        poses: &poses,
-    };
-    let mut det = Detections::default();
-    for id in vc.interface.marker_ids() {
-        let (Some(w), Some(c)) = (
-            placed.marker_world(id),
-            placed.marker_corners(&vc.camera, &stage.camera, id),
-        ) else {
-            continue;
-        };
-        det.markers.push(MarkerObs {
-            id,
-            corners: c.map(|p| [p[0] as f32, p[1] as f32]),
-            cam_t_marker: stage.camera.inverse() * w,
-            side_m: vc.interface.markers.side_of(id),
-            reproj_px: 0.0,
-        });
-    }
-    let pose = stage.camera.inverse() * placed.button_world(i).unwrap();
-    let gp = vc
-        .camera
-        .pixel_to_gaze(centre_pixel(&vc.camera, &pose).unwrap());
-
+    let (vc, det, gp) = lamp_layout();
     let (o, _) = mqtt_output(broker.ip, "dgui-pipe", &[], 1000);
     let cfg = EventsConfig {
         queue: 64,
@@ -718,4 +668,183 @@ fn mqtt_an_event_button_looked_at_reaches_the_broker_through_the_real_pipeline()
         out.outstanding() == 0
     });
     assert_eq!(count(&seen, "dgui/event/lamp"), 1);
+}
+
+/// The default layout with its "arm" button turned into `event:lamp` (label "Lamp"),
+/// ideal marker observations of it on the table, and the gaze point on that button.
+fn lamp_layout() -> (
+    dgui::interface::VisionConfig,
+    dgui::vision::detect::Detections,
+    [f64; 2],
+) {
+    use dgui::interface::{ButtonAction, DwellKind, VisionConfig};
+    use dgui::render::art::Placed;
+    use dgui::render::synth::Stage;
+    use dgui::vision::detect::{Detections, MarkerObs};
+    use dgui::vision::project::centre_pixel;
+    let mut vc = VisionConfig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("config/layouts/default.toml"),
+    )
+    .unwrap();
+    let i = vc.interface.button_index("arm").unwrap();
+    {
+        let b = &mut vc.interface.buttons[i];
+        b.action = ButtonAction::Event;
+        b.event = Some("lamp".into());
+        b.label = Some("Lamp".into());
+        b.dwell = DwellKind::Discrete;
+        b.latch = false;
+    }
+    assert_eq!(
+        dgui::exec::events_hook::layout_events(&vc.interface),
+        ["lamp"]
+    );
+    let stage = Stage::looking_at_table();
+    let layout = vc.interface.groups();
+    let poses = stage.poses();
+    let placed = Placed {
+        iface: &vc.interface,
+        layout: &layout,
+        poses: &poses,
+    };
+    let mut det = Detections::default();
+    for id in vc.interface.marker_ids() {
+        let (Some(w), Some(c)) = (
+            placed.marker_world(id),
+            placed.marker_corners(&vc.camera, &stage.camera, id),
+        ) else {
+            continue;
+        };
+        det.markers.push(MarkerObs {
+            id,
+            corners: c.map(|p| [p[0] as f32, p[1] as f32]),
+            cam_t_marker: stage.camera.inverse() * w,
+            side_m: vc.interface.markers.side_of(id),
+            reproj_px: 0.0,
+        });
+    }
+    let pose = stage.camera.inverse() * placed.button_world(i).unwrap();
+    let gp = vc
+        .camera
+        .pixel_to_gaze(centre_pixel(&vc.camera, &pose).unwrap());
+    (vc, det, gp)
+}
+
+/// An output listing `confirm = true`: the look at the lamp is held, the external switch
+/// (an evdev key, here a socketpair carrying real `input_event` records) releases it,
+/// and the vision side hands over a second, confirmed copy; the user hears "pending" and
+/// "confirmed". Without a press nothing confirmed follows.
+#[test]
+fn event_confirm_switch_releases_the_held_look_through_the_real_pipeline() {
+    use dgui::confirm::evdev::InputEvent;
+    use dgui::confirm::gate::{ActionSet, GateConfig};
+    use dgui::confirm::source::{EvdevDecoder, SwitchSource};
+    use dgui::feedback::Cue;
+    use dgui::gaze::{GazeEvent, GazeSample};
+    use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+
+    const KEY_ENTER: u16 = 28;
+    let (fd_tx, fd_rx) = std::sync::mpsc::channel::<OwnedFd>();
+    let opener = Box::new(move || {
+        let mut fds = [0; 2];
+        // SAFETY: fds has room for two descriptors.
+        let r = unsafe {
+            libc::socketpair(
+                libc::AF_UNIX,
+                libc::SOCK_SEQPACKET | libc::SOCK_CLOEXEC,
+                0,
+                fds.as_mut_ptr(),
+            )
+        };
+        assert_eq!(r, 0);
+        // SAFETY: both were just created and are owned by nobody else.
+        let (ours, theirs) =
+            unsafe { (OwnedFd::from_raw_fd(fds[0]), OwnedFd::from_raw_fd(fds[1])) };
+        fd_tx
+            .send(theirs)
+            .map_err(|_| std::io::Error::other("test ended"))?;
+        Ok(ours)
+    });
+    let source = SwitchSource::spawn(
+        "test switch".into(),
+        opener,
+        EvdevDecoder { key: KEY_ENTER },
+    )
+    .unwrap();
+    let switch = fd_rx.recv_timeout(Duration::from_secs(10)).unwrap();
+    let confirm = dgui::confirm::Confirm::new(
+        GateConfig {
+            window: dgui_rt::time::Duration::from_millis(10_000),
+            actions: ActionSet::confirmable(),
+        },
+        source,
+    );
+
+    let (vc, det, gp) = lamp_layout();
+    let (tx, rx) = dgui::events::dispatch::channel(dgui::events::dispatch::INBOX);
+    let (cues, mut crx) = dgui::feedback::cues::channel(256);
+    let counters = Arc::new(EventCounters::default());
+    let mut side = dgui::exec::vision_side::VisionSide::new(Some(confirm), cues).with_events(
+        tx,
+        counters.clone(),
+        true,
+    );
+    let mut vision =
+        dgui::vision::pipeline::Vision::new(&vc, dgui::vision::detect::DetectorOptions::default())
+            .unwrap();
+    let (settings, _srx) = dgui_rt::queue::channel::<dgui_rt::settings::Settings, 8>();
+    let mut users =
+        dgui::exec::user_side::UserSide::new(&dgui::config::Config::default(), settings);
+    let (mut intents, _irx) = dgui_rt::queue::channel::<dgui_rt::intent::Intent, 256>();
+    let vh = dgui::contract::vision_health::VisionHealth::new();
+    // Presses are stamped on the monotonic clock when read: the looks happen in its past.
+    let t0 = dgui_rt::time::monotonic_now().as_micros() - 3_000_000;
+    let mut gaze = |side: &mut dgui::exec::vision_side::VisionSide, t: Instant, frame: bool| {
+        if frame {
+            vision.pipeline.on_frame(t, &det);
+        }
+        let e = GazeEvent::Gaze(GazeSample {
+            t,
+            device_ts: t.as_micros(),
+            gidx: 0,
+            gp: Some(gp),
+            valid: true,
+        });
+        side.on_event(e, &mut vision, &mut users, &mut intents, &vh);
+    };
+    for k in 0..100u64 {
+        gaze(&mut side, Instant::from_micros(t0 + k * 20_000), k % 2 == 0);
+    }
+    let first = rx.try_recv().expect("the plain copy");
+    assert!(!first.confirmed);
+    assert_eq!(first.ev.event, "lamp");
+    assert!(rx.try_recv().is_err(), "nothing confirmed before the press");
+    // The switch is pressed (and released).
+    let mut rec = Vec::new();
+    rec.extend_from_slice(&InputEvent::key(KEY_ENTER, 1).encode());
+    rec.extend_from_slice(&InputEvent::key(KEY_ENTER, 0).encode());
+    // SAFETY: rec is valid for its length.
+    let n = unsafe { libc::send(switch.as_raw_fd(), rec.as_ptr().cast(), rec.len(), 0) };
+    assert_eq!(n as usize, rec.len());
+    // Let the reader deliver it, then the next gaze sample polls the gate.
+    std::thread::sleep(Duration::from_millis(200));
+    let confirmed = (0..50)
+        .find_map(|_| {
+            gaze(&mut side, dgui_rt::time::monotonic_now(), false);
+            let d = rx.try_recv().ok();
+            if d.is_none() {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            d
+        })
+        .expect("the confirmed copy");
+    assert!(confirmed.confirmed);
+    assert_eq!(confirmed.ev, first.ev);
+    assert_eq!(g(&counters.activations), 1);
+    let mut heard = Vec::new();
+    while let Some(c) = crx.try_recv() {
+        heard.push(c);
+    }
+    assert!(heard.contains(&Cue::ConfirmPending), "{heard:?}");
+    assert!(heard.contains(&Cue::Confirmed), "{heard:?}");
 }

@@ -109,19 +109,24 @@ impl MqttOutput {
     }
 
     fn hand_over(&self, topic: String, payload: String, retain: bool) -> Result<(), PublishError> {
-        if self.outstanding.load(Ordering::Acquire) >= self.limit {
+        // Counted before it is handed over: the broker's PUBACK may be processed by the
+        // client task before `try_publish` even returns here.
+        if self.outstanding.fetch_add(1, Ordering::AcqRel) >= self.limit {
+            release(&self.outstanding);
             return Err(PublishError::Full);
         }
         match self
             .client
             .try_publish(topic, QoS::AtLeastOnce, retain, payload)
         {
-            Ok(()) => {
-                self.outstanding.fetch_add(1, Ordering::AcqRel);
-                Ok(())
+            Ok(()) => Ok(()),
+            Err(e) => {
+                release(&self.outstanding);
+                match e {
+                    rumqttc::ClientError::TryRequest(_) => Err(PublishError::Full),
+                    _ => Err(PublishError::Closed),
+                }
             }
-            Err(rumqttc::ClientError::TryRequest(_)) => Err(PublishError::Full),
-            Err(_) => Err(PublishError::Closed),
         }
     }
 
@@ -133,6 +138,14 @@ impl MqttOutput {
     pub fn counters(&self) -> &EventCounters {
         &self.counters
     }
+}
+
+/// One publish fewer waiting for its acknowledgement (never below zero: a re-sent
+/// publish may be acknowledged twice).
+fn release(outstanding: &AtomicU64) {
+    let _ = outstanding.fetch_update(Ordering::AcqRel, Ordering::Acquire, |n| {
+        Some(n.saturating_sub(1))
+    });
 }
 
 fn discovery_message(cfg: &MqttConfig, event: &str) -> (String, String) {
@@ -182,12 +195,7 @@ impl Task {
                 }
                 Ok(Event::Incoming(Packet::PubAck(_))) => {
                     self.counters.acked.fetch_add(1, Ordering::Relaxed);
-                    // Saturating: a re-sent publish may be acknowledged twice.
-                    let _ =
-                        self.outstanding
-                            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |n| {
-                                Some(n.saturating_sub(1))
-                            });
+                    release(&self.outstanding);
                 }
                 Ok(Event::Outgoing(Outgoing::Disconnect)) => break,
                 Ok(_) => {}
@@ -250,11 +258,10 @@ impl Task {
             msgs.extend(names.iter().map(|e| discovery_message(&self.cfg, e)));
         }
         for (t, p) in msgs {
-            match self.client.try_publish(t, QoS::AtLeastOnce, true, p) {
-                Ok(()) => {
-                    self.outstanding.fetch_add(1, Ordering::AcqRel);
-                }
-                Err(e) => tracing::warn!("events: MQTT announcement not queued: {e}"),
+            self.outstanding.fetch_add(1, Ordering::AcqRel);
+            if let Err(e) = self.client.try_publish(t, QoS::AtLeastOnce, true, p) {
+                release(&self.outstanding);
+                tracing::warn!("events: MQTT announcement not queued: {e}");
             }
         }
     }
