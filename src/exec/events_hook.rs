@@ -53,13 +53,20 @@ impl ServiceHook for EventsHook {
                 return Ok(());
             }
             let counters = ctx.vision.events.clone();
-            let (mut d, tasks) = Dispatcher::start(
+            let (mut d, tasks) = match Dispatcher::start(
                 &ctx.config.events,
                 &known_events(&ctx.config),
                 counters,
                 ctx.shutdown.clone(),
                 &rt,
-            )?;
+            ) {
+                Ok(x) => x,
+                Err(e) => {
+                    // Said now, not only when the service stops and collects its hooks.
+                    tracing::error!("events: outputs not started: {e:#}");
+                    return Err(e);
+                }
+            };
             let health = ctx.health.clone();
             let stop = ctx.shutdown.clone();
             let names: Vec<String> = d.outputs().map(|(n, _)| n.to_string()).collect();
