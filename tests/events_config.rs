@@ -163,3 +163,97 @@ confirm = true
         "{errs:#?}"
     );
 }
+
+/// `dgui replay --events dgui.toml RECORD`: a record the service's gates wrote replays
+/// clean through the configured outputs; a tampered decision is found and fails the run.
+#[test]
+fn events_record_replays_clean_through_dgui_replay_and_a_tampered_line_fails() {
+    use dgui::events::counters::EventCounters;
+    use dgui::events::dispatch::{Delivery, Dispatcher};
+    use dgui::events::EventActivation;
+    use dgui_rt::mode::Mode;
+    use dgui_rt::time::Instant;
+
+    let dir = Scratch::new("evcfg-replay");
+    let config = dir.valid_config();
+    let record = dir.path("events.jsonl");
+    let text = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(
+        &config,
+        format!(
+            "{text}\n[events]\nrecord = \"{}\"\n[[events.output]]\nkind = \"command\"\nname = \"cmd\"\nprogram = \"/bin/true\"\nmin_interval_ms = 300\nwhen_disarmed = false\n",
+            record.display()
+        ),
+    )
+    .unwrap();
+    let loaded = config::load(&config).unwrap_or_else(|e| panic!("{e}"));
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let (_tx, shut) = tokio::sync::watch::channel(false);
+    let (mut d, _) = Dispatcher::start(
+        &loaded.config.events,
+        &[],
+        std::sync::Arc::new(EventCounters::default()),
+        shut,
+        rt.handle(),
+    )
+    .unwrap();
+    for (i, (ms, mode)) in [
+        (0, Mode::Armed),
+        (100, Mode::Armed),
+        (500, Mode::Disarmed),
+        (900, Mode::Paused),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let ev = EventActivation {
+            event: "lamp".into(),
+            button_id: "L".into(),
+            label: None,
+            at_ns: ms * 1_000_000,
+        };
+        d.handle(
+            &Delivery {
+                ev,
+                confirmed: false,
+            },
+            mode,
+            Instant::from_millis(i as u64),
+        );
+    }
+    drop(d);
+    let replay = || {
+        std::process::Command::new(DGUI)
+            .args(["replay", "--events"])
+            .arg(&config)
+            .arg(&record)
+            .output()
+            .unwrap()
+    };
+    let out = replay();
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    assert!(
+        stdout.contains("4 deliveries replayed, 0 mismatches"),
+        "{stdout}"
+    );
+    let rec = std::fs::read_to_string(&record).unwrap();
+    assert_eq!(
+        rec.lines()
+            .map(|l| serde_json::from_str::<dgui::events::record::Line>(l)
+                .unwrap()
+                .outputs["cmd"]
+                .clone())
+            .collect::<Vec<_>>(),
+        ["send", "rate-limited", "disarmed", "send"]
+    );
+    // The rate-limited line claims it went out.
+    std::fs::write(&record, rec.replacen("\"rate-limited\"", "\"send\"", 1)).unwrap();
+    let out = replay();
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("first mismatch at line 2"), "{stdout}");
+}

@@ -15,6 +15,7 @@ pub mod marker_args;
 pub mod print_layout;
 pub mod render_test_frame;
 pub mod replay;
+pub mod replay_events;
 pub mod run;
 pub mod sim;
 pub mod sim_glasses;

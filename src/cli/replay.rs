@@ -12,9 +12,16 @@ pub struct Args {
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
+    /// LOG is an events record (`[events] record`): replay it through the gates of this
+    /// dgui.toml's `[events]` outputs and compare every decision.
+    #[arg(long, value_name = "DGUI_TOML")]
+    events: Option<PathBuf>,
 }
 
 pub fn main(a: Args) -> anyhow::Result<ExitCode> {
+    if let Some(cfg) = &a.events {
+        return super::replay_events::main(cfg, &a.log, a.json);
+    }
     let (cfg, recs) = crate::exec::log::read(&a.log)?;
     let rep = crate::exec::log::replay(cfg, &recs);
     if a.json {
