@@ -76,6 +76,10 @@ pub struct Args {
     /// this MQTT broker, `host[:port]` (Home Assistant discovery on).
     #[arg(long, value_name = "ADDR")]
     pub mqtt: Option<String>,
+    /// Add an environment card: a LAMP event button on the table card that the user
+    /// presses once before the task (the summary shows the press).
+    #[arg(long)]
+    pub env_card: bool,
 }
 
 fn parse_fault(s: &str) -> Result<Fault, String> {
@@ -142,6 +146,7 @@ impl Args {
             progress_stderr: false,
             fault: self.fault,
             mqtt: self.mqtt.clone(),
+            env_card: self.env_card,
         }
     }
 }
@@ -173,6 +178,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string(&r)?);
     } else {
         report::print(&r);
+        crate::sim::ycb::env_card::print(&r.environment);
     }
     Ok(if r.completed {
         ExitCode::SUCCESS
