@@ -65,6 +65,8 @@ pub struct SessionOptions {
     pub progress_stderr: bool,
     /// A fault injected into the simulated world (virtual clock only).
     pub fault: Option<Fault>,
+    /// An MQTT broker (`host[:port]`) the environment buttons' activations go to.
+    pub mqtt: Option<String>,
     /// Add the environment card's lamp button, pressed once by the user (`env_card`).
     pub env_card: bool,
 }
@@ -102,6 +104,7 @@ impl Default for SessionOptions {
             verbose: false,
             progress_stderr: false,
             fault: None,
+            mqtt: None,
             env_card: false,
         }
     }
@@ -263,6 +266,9 @@ fn run_in(
         &cam,
         &super::env_card::layout_text(o.env_card),
     )?;
+    if let Some(broker) = &o.mqtt {
+        config_gen::append_mqtt(&generated.config, broker)?;
+    }
     let loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
     let iface = Interface::load(&generated.layout)
