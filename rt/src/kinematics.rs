@@ -86,9 +86,14 @@ fn link(a: f64, d: f64, alpha: f64, q: f64) -> Matrix4<f64> {
 
 /// Joint frames 1..7 and the flange, each in the base frame.
 pub fn frames(q: &Joints) -> [Matrix4<f64>; 8] {
+    frames_for(&DH, q)
+}
+
+/// [`frames`] for another arm's modified DH table (see [`crate::arm_model`]).
+pub fn frames_for(dh: &[(f64, f64, f64); 8], q: &Joints) -> [Matrix4<f64>; 8] {
     let mut out = [Matrix4::identity(); 8];
     let mut t = Matrix4::identity();
-    for (i, &(a, d, alpha)) in DH.iter().enumerate() {
+    for (i, &(a, d, alpha)) in dh.iter().enumerate() {
         let qi = if i < 7 { q[i] } else { 0.0 };
         t *= link(a, d, alpha, qi);
         out[i] = t;
@@ -96,7 +101,7 @@ pub fn frames(q: &Joints) -> [Matrix4<f64>; 8] {
     out
 }
 
-fn to_iso(m: &Matrix4<f64>) -> Isometry3<f64> {
+pub(crate) fn to_iso(m: &Matrix4<f64>) -> Isometry3<f64> {
     let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
     let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     Isometry3::from_parts(Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]), rot)

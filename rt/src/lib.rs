@@ -10,6 +10,7 @@
 
 #![deny(unsafe_code)]
 
+pub mod arm_model;
 pub mod cage;
 pub mod dwell;
 pub mod estop_policy;

@@ -24,12 +24,15 @@ pub mod modes;
 pub mod service;
 pub mod state;
 pub mod status;
+pub mod v10;
 pub mod wire;
 
 #[cfg(test)]
 mod layout_tests;
 #[cfg(test)]
 mod robustness_tests;
+#[cfg(test)]
+mod v10_layout_tests;
 
 pub use command::{ControllerCommand, MotionGeneratorCommand, RobotCommand};
 pub use errors::{ErrorList, ErrorMask, FrankaError, ERROR_COUNT};
@@ -50,6 +53,8 @@ pub const COMMAND_PORT: u16 = 1337;
 pub enum ProtocolVersion {
     /// libfranka 0.9.0–0.9.2, Franka Panda (FER) with system ≥ 4.2.1 — the paper's arm.
     V5,
+    /// libfranka ≥ 0.18 (pylibfranka 0.21), Franka Research 3 — see [`v10`].
+    V10,
 }
 
 impl ProtocolVersion {
@@ -59,12 +64,14 @@ impl ProtocolVersion {
     pub const fn server_version(self) -> u16 {
         match self {
             ProtocolVersion::V5 => 5,
+            ProtocolVersion::V10 => 10,
         }
     }
 
     pub fn from_server_version(v: u16) -> Option<Self> {
         match v {
             5 => Some(ProtocolVersion::V5),
+            10 => Some(ProtocolVersion::V10),
             _ => None,
         }
     }
@@ -73,6 +80,7 @@ impl ProtocolVersion {
     pub const fn state_len(self) -> usize {
         match self {
             ProtocolVersion::V5 => RobotState::WIRE_LEN,
+            ProtocolVersion::V10 => v10::STATE_LEN,
         }
     }
 
@@ -80,6 +88,7 @@ impl ProtocolVersion {
     pub const fn command_len(self) -> usize {
         match self {
             ProtocolVersion::V5 => RobotCommand::WIRE_LEN,
+            ProtocolVersion::V10 => v10::COMMAND_LEN,
         }
     }
 
@@ -87,9 +96,43 @@ impl ProtocolVersion {
     pub const fn describe(self) -> &'static str {
         match self {
             ProtocolVersion::V5 => "libfranka 0.9.0-0.9.2, Panda (FER) system >= 4.2.1",
+            ProtocolVersion::V10 => "libfranka >= 0.18 (pylibfranka 0.21), FR3",
+        }
+    }
+
+    /// Decodes one state datagram of this version into `out` (unchanged on error).
+    pub fn decode_state_into(self, out: &mut RobotState, bytes: &[u8]) -> Result<(), CodecError> {
+        match self {
+            ProtocolVersion::V5 => out.decode_into(bytes),
+            ProtocolVersion::V10 => v10::decode_state_into(out, bytes),
+        }
+    }
+
+    pub fn encode_state(self, s: &RobotState, out: &mut [u8]) -> Result<usize, CodecError> {
+        match self {
+            ProtocolVersion::V5 => s.encode(out),
+            ProtocolVersion::V10 => v10::encode_state(s, out),
+        }
+    }
+
+    pub fn encode_command(self, c: &RobotCommand, out: &mut [u8]) -> Result<usize, CodecError> {
+        match self {
+            ProtocolVersion::V5 => c.encode(out),
+            ProtocolVersion::V10 => v10::encode_command(c, out),
+        }
+    }
+
+    pub fn decode_command(self, bytes: &[u8]) -> Result<RobotCommand, CodecError> {
+        match self {
+            ProtocolVersion::V5 => RobotCommand::decode(bytes),
+            ProtocolVersion::V10 => v10::decode_command(bytes).map(|(c, _)| c),
         }
     }
 }
+
+/// The largest state / command datagram of any version, for buffers that serve both.
+pub const MAX_STATE_LEN: usize = RobotState::WIRE_LEN;
+pub const MAX_COMMAND_LEN: usize = v10::COMMAND_LEN;
 
 /// What the libfranka 0.x release line of a given server version is, for error messages
 /// when the robot speaks a version we do not implement.

@@ -95,7 +95,7 @@ macro_rules! int_field {
         }
     )*};
 }
-int_field!(u8, u16, u32, u64, i32, f64);
+int_field!(u8, u16, u32, u64, i32, f32, f64);
 
 /// C++ `bool` is one byte that must be 0 or 1; anything else is undefined behaviour on
 /// the other side, so we refuse it rather than guess.
