@@ -11,6 +11,7 @@ pub mod sections;
 pub mod summary;
 pub mod unix_group;
 pub mod validate;
+mod validate_arm;
 
 use std::path::{Path, PathBuf};
 

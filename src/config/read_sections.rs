@@ -47,6 +47,7 @@ pub fn read_config(root: &Table<'_, '_>, site: Site) -> Config {
     let s = root.section("robot");
     site_field(&s, site, "address", &mut c.robot.address, ROBOT_ADDRESS_WHY);
     s.field("fci_version", &mut c.robot.fci_version);
+    s.field("model", &mut c.robot.model);
     s.field("link_timeout_ms", &mut c.robot.link_timeout_ms);
     s.field("tcp", &mut c.robot.tcp);
     s.field("tcp_yaw_deg", &mut c.robot.tcp_yaw_deg);

@@ -128,6 +128,7 @@ fn robot(c: &Config, k: &mut Checker<'_, '_>) {
             ),
         );
     }
+    super::validate_arm::arm(r, k);
     k.range_u("robot.link_timeout_ms", r.link_timeout_ms, 2, 100, " ms: below 2 ms one late packet trips it, above 100 ms a lost robot goes unnoticed too long");
     let n = r.tcp.iter().map(|x| x * x).sum::<f64>().sqrt();
     k.range_f("robot.tcp", n, 0.0, true, 0.5, " m from the flange");

@@ -449,6 +449,9 @@ fn connect_link<C: Clock + Clone + 'static>(
         .ip();
     let opts = ConnectOptions {
         state_timeout: Duration::from_millis(cfg.robot.link_timeout_ms.max(2)),
+        // Validated: only implemented versions reach here.
+        version: dgui_rt::fci::ProtocolVersion::from_server_version(cfg.robot.fci_version)
+            .unwrap_or(dgui_rt::fci::ProtocolVersion::CURRENT),
         ..ConnectOptions::default()
     };
     let mut backoff = Duration::from_millis(100);

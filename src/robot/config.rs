@@ -14,6 +14,8 @@ pub struct RobotConfig {
     /// Host name or IP of the robot's control box (FCI on port 1337).
     pub address: String,
     pub fci_version: u16,
+    /// Which arm: "panda" (FCI v5) or "fr3" (FCI v10); see [`dgui_rt::arm_model`].
+    pub model: String,
     /// No robot state for this long ⇒ e-stop (link loss).
     pub link_timeout_ms: u64,
     /// Flange → TCP translation (m) in the flange frame.
@@ -31,6 +33,7 @@ impl Default for RobotConfig {
         RobotConfig {
             address: "172.16.0.2".into(),
             fci_version: 5,
+            model: "panda".into(),
             link_timeout_ms: 20,
             tcp: [0.0, 0.0, 0.1034],
             tcp_yaw_deg: -45.0,

@@ -99,7 +99,9 @@ pub struct FciClient<C: Clock = MonotonicClock> {
     last_returned_id: Option<u64>,
     robot_udp: Option<SocketAddr>,
     rx: Box<[u8; RX_LEN]>,
-    cmd_buf: [u8; RobotCommand::WIRE_LEN],
+    cmd_buf: [u8; fci::MAX_COMMAND_LEN],
+    /// A v10 response transcoded to its v5 form (see [`inbound`]).
+    scratch: [u8; SCRATCH_LEN],
     last_command: RobotCommand,
     motion: Motion,
     broken: Option<LinkError>,
@@ -122,6 +124,25 @@ struct Answer {
 }
 
 const ANSWER_LEN: usize = 64;
+
+/// Larger than any fixed-size v5 response (GetCartesianLimit's 166 bytes).
+const SCRATCH_LEN: usize = 256;
+
+/// The v5 form of one framed response: the bytes themselves at v5, at v10 their
+/// transcoding into `scratch` (renumbered command, remapped status, padding dropped).
+fn inbound<'a>(
+    version: ProtocolVersion,
+    msg: &'a [u8],
+    scratch: &'a mut [u8; SCRATCH_LEN],
+) -> Result<&'a [u8], fci::CodecError> {
+    match version {
+        ProtocolVersion::V5 => Ok(msg),
+        ProtocolVersion::V10 => {
+            let n = fci::v10::response_from_v10(msg, scratch)?;
+            Ok(&scratch[..n])
+        }
+    }
+}
 
 impl FciClient {
     /// Connects to the robot at `ip`: TCP to the command port, a UDP socket on the same
@@ -166,7 +187,8 @@ impl<C: Clock + Clone> FciClient<C> {
             last_returned_id: None,
             robot_udp: None,
             rx: Box::new([0u8; RX_LEN]),
-            cmd_buf: [0u8; RobotCommand::WIRE_LEN],
+            cmd_buf: [0u8; fci::MAX_COMMAND_LEN],
+            scratch: [0u8; SCRATCH_LEN],
             last_command: RobotCommand::default(),
             motion: Motion::Idle,
             broken: None,
@@ -286,12 +308,15 @@ impl<C: Clock + Clone> FciClient<C> {
 
     fn send_raw(&mut self, cmd: &RobotCommand) -> Result<(), LinkError> {
         let addr = self.robot_udp.ok_or(LinkError::NotMoving)?;
-        cmd.encode(&mut self.cmd_buf)
+        let n = self
+            .opts
+            .version
+            .encode_command(cmd, &mut self.cmd_buf)
             .map_err(|err| LinkError::Protocol {
                 what: "command",
                 err,
             })?;
-        match self.udp.send_to(&self.cmd_buf, addr) {
+        match self.udp.send_to(&self.cmd_buf[..n], addr) {
             Ok(_) => self.counters.commands_sent += 1,
             Err(e) if e.kind() == ErrorKind::WouldBlock => self.counters.commands_dropped += 1,
             Err(e) => {
@@ -435,10 +460,18 @@ impl<C: Clock + Clone> FciClient<C> {
     ) -> Result<(u32, usize), LinkError> {
         let id = self.next_command_id;
         self.next_command_id = self.next_command_id.wrapping_add(1).max(1);
-        let n = fci::encode_request::<S>(id, req, buf).map_err(|err| LinkError::Protocol {
+        let protocol = |err| LinkError::Protocol {
             what: "request",
             err,
-        })?;
+        };
+        let n = match self.opts.version {
+            ProtocolVersion::V5 => fci::encode_request::<S>(id, req, buf).map_err(protocol)?,
+            ProtocolVersion::V10 => {
+                let mut v5 = [0u8; 512];
+                let n = fci::encode_request::<S>(id, req, &mut v5).map_err(protocol)?;
+                fci::v10::request_to_v10(&v5[..n], buf).map_err(protocol)?
+            }
+        };
         Ok((id, n))
     }
 
@@ -457,14 +490,18 @@ impl<C: Clock + Clone> FciClient<C> {
         let deadline = self.clock.deadline(timeout.into());
         loop {
             while let Some(len) = self.tcp.peek().map_err(|e| self.fail(e))? {
-                let header = CommandHeader::decode(self.tcp.message(len)).map_err(|err| {
-                    self.fail(LinkError::Protocol {
-                        what: "response header",
-                        err,
-                    })
-                })?;
+                let version = self.opts.version;
+                let header = inbound(version, self.tcp.message(len), &mut self.scratch)
+                    .and_then(CommandHeader::decode)
+                    .map_err(|err| {
+                        self.fail(LinkError::Protocol {
+                            what: "response header",
+                            err,
+                        })
+                    })?;
                 if header.command == S::COMMAND as u32 && header.command_id == id {
-                    let decoded = fci::decode_response::<S>(self.tcp.message(len));
+                    let decoded = inbound(version, self.tcp.message(len), &mut self.scratch)
+                        .and_then(fci::decode_response::<S>);
                     self.tcp.consume(len);
                     return decoded.map(|(_, r)| r).map_err(|err| {
                         self.fail(LinkError::Protocol {
@@ -613,11 +650,23 @@ impl<C: Clock + Clone> FciClient<C> {
 
     /// Handles a response nobody is blocked on: the final answer to the running Move.
     fn route(&mut self, len: usize) -> Result<(), LinkError> {
-        let msg = self.tcp.message(len);
-        let header = CommandHeader::decode(msg).map_err(|err| LinkError::Protocol {
-            what: "response header",
-            err,
-        });
+        let decoded = inbound(self.opts.version, self.tcp.message(len), &mut self.scratch);
+        let (msg, header) = match decoded {
+            Ok(m) => (
+                m,
+                CommandHeader::decode(m).map_err(|err| LinkError::Protocol {
+                    what: "response header",
+                    err,
+                }),
+            ),
+            Err(err) => (
+                &[][..],
+                Err(LinkError::Protocol {
+                    what: "response header",
+                    err,
+                }),
+            ),
+        };
         let move_status = match header {
             Ok(h) if h.command == fci::Command::Move as u32 => {
                 fci::decode_response::<fci::Move>(msg)
@@ -628,15 +677,15 @@ impl<C: Clock + Clone> FciClient<C> {
         };
         let filed = match (header, self.outstanding) {
             (Ok(h), Some((command, id)))
-                if h.command == command && h.command_id == id && len <= ANSWER_LEN =>
+                if h.command == command && h.command_id == id && msg.len() <= ANSWER_LEN =>
             {
                 let mut a = Answer {
                     command,
                     id,
-                    len,
+                    len: msg.len(),
                     bytes: [0u8; ANSWER_LEN],
                 };
-                a.bytes[..len].copy_from_slice(&msg[..len]);
+                a.bytes[..msg.len()].copy_from_slice(msg);
                 Some(a)
             }
             _ => None,
@@ -729,7 +778,11 @@ impl<C: Clock + Clone> FciClient<C> {
                 self.counters.stale += 1;
                 continue;
             }
-            match self.state.decode_into(&self.rx[..n]) {
+            match self
+                .opts
+                .version
+                .decode_state_into(&mut self.state, &self.rx[..n])
+            {
                 Ok(()) => {
                     self.have_state = true;
                     self.robot_udp = Some(from);
