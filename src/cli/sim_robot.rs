@@ -14,7 +14,7 @@ pub struct Args {
     /// Address to serve on (use distinct 127.0.0.N for parallel robots).
     #[arg(long, default_value = "127.0.0.1")]
     listen: IpAddr,
-    /// FCI server version to announce (only 5 can stream; others refuse every client).
+    /// FCI server version to announce: 5 (Panda) or 10 (FR3); others refuse every client.
     #[arg(long, default_value_t = 5)]
     version: u16,
     /// Table surface height in the robot base frame (m).

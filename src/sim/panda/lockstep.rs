@@ -67,7 +67,8 @@ impl LockstepPanda {
             let (h, req) = fci::decode_request::<fci::Connect>(msg)?;
             let server = self.server_version;
             let ok =
-                req.version == server && ProtocolVersion::from_server_version(server).is_some();
+                // Lock-step serves the v5 wire format only.
+                req.version == server && ProtocolVersion::from_server_version(server) == Some(ProtocolVersion::V5);
             let status = if ok {
                 ConnectStatus::Success
             } else {

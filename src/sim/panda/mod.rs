@@ -21,6 +21,7 @@ pub mod scripted;
 mod server;
 pub mod service;
 pub mod stats;
+pub mod urdf;
 pub mod view;
 pub mod world;
 

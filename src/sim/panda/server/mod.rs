@@ -28,7 +28,7 @@ use dgui_rt::fci::gripper::{
 };
 use dgui_rt::fci::{
     self, CommandHeader, ConnectResponse, ConnectStatus, ErrorMask, ProtocolVersion, RobotCommand,
-    RobotState, COMMAND_PORT,
+    COMMAND_PORT,
 };
 
 use super::arm::{Arm, ArmEvent, ArmMode};
@@ -42,6 +42,7 @@ use crate::robot::poll;
 
 mod gripper;
 mod sockets;
+mod v10;
 
 pub(super) use sockets::Sockets;
 use sockets::{ReadOutcome, Session};
@@ -64,8 +65,13 @@ struct Server {
     newest_command_id: u64,
     last_sent: Option<(u64, Instant, bool)>,
     stats: super::LinkStats,
-    state_buf: [u8; RobotState::WIRE_LEN],
+    state_buf: [u8; fci::MAX_STATE_LEN],
     was_moving: bool,
+    /// The wire format of `cfg.server_version` (v5 when it names none: every client is
+    /// refused then anyway).
+    proto: ProtocolVersion,
+    /// GetRobotModel's answer at v10.
+    urdf: String,
 }
 
 pub(super) fn run(cfg: SimConfig, sockets: Sockets, shared: Arc<Shared>) {
@@ -102,10 +108,11 @@ pub(super) fn run(cfg: SimConfig, sockets: Sockets, shared: Arc<Shared>) {
     );
     if ProtocolVersion::from_server_version(cfg.server_version).is_none() {
         warn!(
-            "sim-robot: version {} is announced but only version 5 is simulated; every client will be refused",
+            "sim-robot: version {} is announced but only versions 5 and 10 are simulated; every client will be refused",
             cfg.server_version
         );
     }
+    let cfg_version = cfg.server_version;
     let mut s = Server {
         cfg,
         sockets,
@@ -117,8 +124,10 @@ pub(super) fn run(cfg: SimConfig, sockets: Sockets, shared: Arc<Shared>) {
         newest_command_id: 0,
         last_sent: None,
         stats: super::LinkStats::default(),
-        state_buf: [0u8; RobotState::WIRE_LEN],
+        state_buf: [0u8; fci::MAX_STATE_LEN],
         was_moving: false,
+        proto: ProtocolVersion::from_server_version(cfg_version).unwrap_or(ProtocolVersion::V5),
+        urdf: super::urdf::urdf(arm_for(cfg_version).model()),
     };
     s.publish();
     let t0 = monotonic_now();
@@ -222,7 +231,13 @@ impl Server {
             }
         }
         if let Some(r) = &mut self.robot {
-            encode_arm_events(&events, &mut r.tx);
+            if self.proto == ProtocolVersion::V5 {
+                encode_arm_events(&events, &mut r.tx);
+            } else {
+                let mut v5 = Vec::new();
+                encode_arm_events(&events, &mut v5);
+                v10::outbound(self.proto, &v5, &mut r.tx);
+            }
         }
         if let Some(d) = hand {
             if let Some(g) = &mut self.gripper {
@@ -297,10 +312,39 @@ impl Server {
                 self.handle_connect(&msg);
                 continue;
             }
-            let mut tx = std::mem::take(&mut sess.tx);
-            let result = handle_robot_request(&mut self.core, &msg, &mut tx);
+            let msg = match v10::inbound(self.proto, msg) {
+                Ok(v10::Inbound::V5(m)) => m,
+                Ok(v10::Inbound::RobotModel(id)) => {
+                    v10::robot_model_answer(id, &self.urdf, &mut sess.tx);
+                    info!(
+                        "sim-robot: GetRobotModel #{id} → URDF ({} bytes)",
+                        self.urdf.len()
+                    );
+                    continue;
+                }
+                Err(e) => {
+                    warn!("sim-robot: bad request from {}: {e}; closing", sess.peer);
+                    self.stats.tcp_protocol_errors += 1;
+                    self.robot = None;
+                    return;
+                }
+            };
+            let result = if self.proto == ProtocolVersion::V5 {
+                let mut tx = std::mem::take(&mut sess.tx);
+                let r = handle_robot_request(&mut self.core, &msg, &mut tx);
+                if let Some(sess) = &mut self.robot {
+                    sess.tx = tx;
+                }
+                r
+            } else {
+                let mut v5 = Vec::new();
+                let r = handle_robot_request(&mut self.core, &msg, &mut v5);
+                if let Some(sess) = &mut self.robot {
+                    v10::outbound(self.proto, &v5, &mut sess.tx);
+                }
+                r
+            };
             let Some(sess) = &mut self.robot else { return };
-            sess.tx = tx;
             match result {
                 Ok(h) => info!(
                     "sim-robot: {} #{} → {}",
@@ -389,7 +433,7 @@ impl Server {
                 self.stats.foreign += 1;
                 continue;
             }
-            let cmd = match RobotCommand::decode(&buf[..n]) {
+            let cmd = match self.proto.decode_command(&buf[..n]) {
                 Ok(c) => c,
                 Err(_) => {
                     self.stats.malformed += 1;
@@ -428,10 +472,18 @@ impl Server {
         let Some(to) = self.robot.as_ref().and_then(|s| s.udp_to) else {
             return;
         };
-        if self.core.state().encode(&mut self.state_buf).is_err() {
+        let Ok(n) = self
+            .proto
+            .encode_state(self.core.state(), &mut self.state_buf)
+        else {
             return;
-        }
-        if self.sockets.robot_udp.send_to(&self.state_buf, to).is_ok() {
+        };
+        if self
+            .sockets
+            .robot_udp
+            .send_to(&self.state_buf[..n], to)
+            .is_ok()
+        {
             self.stats.states_sent += 1;
             self.last_sent = Some((self.core.now_ms, monotonic_now(), false));
         }
@@ -466,5 +518,14 @@ impl Server {
             .filter(|s| s.udp_to.is_some())
             .map(|s| s.peer);
         w.link = self.stats;
+    }
+}
+
+/// The arm a server version is sold with: v10 is an FR3, everything else a Panda.
+fn arm_for(version: u16) -> dgui_rt::arm_model::Arm {
+    if version == 10 {
+        dgui_rt::arm_model::Arm::Fr3
+    } else {
+        dgui_rt::arm_model::Arm::Panda
     }
 }
