@@ -66,3 +66,44 @@ fn client_cycle_does_not_allocate_once_moving() {
     );
     assert_eq!(c.finish_motion(), Ok(MoveStatus::Success));
 }
+
+/// The same requirement at FCI v10: the f32 state decode and the 371-byte command encode
+/// (transcoded at the socket) allocate nothing either.
+#[test]
+fn client_cycle_does_not_allocate_once_moving_at_v10() {
+    use dgui::robot::{ConnectOptions, FciClient};
+    use dgui::sim::panda::{SimConfig, SimPanda};
+    use dgui_rt::fci::ProtocolVersion;
+    let ip = std::net::IpAddr::V4(std::net::Ipv4Addr::new(127, 0, 7, 4));
+    let _sim = SimPanda::spawn(SimConfig {
+        listen: ip,
+        server_version: 10,
+        ..SimConfig::default()
+    })
+    .expect("simulator binds its loopback address");
+    let mut c = FciClient::connect(
+        ip,
+        &ConnectOptions {
+            version: ProtocolVersion::V10,
+            ..opts()
+        },
+    )
+    .expect("v10 client connects");
+    start_velocity_motion(&mut c);
+    drive(&mut c, 50, |_, _| [0.0; 7]).unwrap();
+    let before = ALLOCS.load(Ordering::Relaxed);
+    TRACK.with(|t| t.set(true));
+    let result = drive(&mut c, 1000, |k, _| {
+        let mut dq = [0.0; 7];
+        dq[0] = 0.1 * profile(k, 1000, 300);
+        dq
+    });
+    TRACK.with(|t| t.set(false));
+    result.unwrap();
+    assert_eq!(
+        ALLOCS.load(Ordering::Relaxed) - before,
+        0,
+        "allocations in 1000 v10 client cycles"
+    );
+    assert_eq!(c.finish_motion(), Ok(MoveStatus::Success));
+}
