@@ -46,6 +46,11 @@ pub struct Args {
     /// the link and the user's re-arm recovered. `0` is the no-fault control row.
     #[arg(long, value_delimiter = ',', num_args = 0..)]
     stalls: Option<Vec<u64>>,
+    /// FCI versions to measure, one after the other (each against a simulated robot of
+    /// that version on its own address: `listen`, `listen`+1, …); with two or more, a
+    /// side-by-side table follows the JSON summaries. 5 = Panda, 10 = FR3.
+    #[arg(long, value_delimiter = ',', default_value = "5")]
+    version: Vec<u16>,
 }
 
 /// Tries SCHED_FIFO 80 for the calling thread; false (and SCHED_OTHER) if refused.
@@ -74,15 +79,37 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         };
         return faults(a.listen, &stalls);
     }
+    let mut summaries = Vec::new();
+    for (i, &v) in a.version.iter().enumerate() {
+        let version = dgui_rt::fci::ProtocolVersion::from_server_version(v).ok_or_else(|| {
+            anyhow::anyhow!("--version {v}: not an implemented FCI version (5 or 10)")
+        })?;
+        let listen = super::link_versions::nth_address(a.listen, i)?;
+        summaries.push((v, round_trip(&a, listen, version)?));
+    }
+    if summaries.len() > 1 {
+        super::link_versions::print_side_by_side(&summaries);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One version's round-trip run; prints its window lines and summary, returns the summary.
+fn round_trip(
+    a: &Args,
+    listen: IpAddr,
+    version: dgui_rt::fci::ProtocolVersion,
+) -> anyhow::Result<serde_json::Value> {
     let sim = SimPanda::spawn(SimConfig {
-        listen: a.listen,
+        listen,
+        server_version: version.server_version(),
         ..SimConfig::default()
     })?;
     let opts = ConnectOptions {
         state_timeout: Duration::from_secs(1),
+        version,
         ..ConnectOptions::default()
     };
-    let mut c = FciClient::connect(a.listen, &opts)?;
+    let mut c = FciClient::connect(listen, &opts)?;
     let fifo = try_fifo();
     if !fifo {
         eprintln!("bench link: SCHED_FIFO refused; client loop runs on SCHED_OTHER (figures include that)");
@@ -158,10 +185,9 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     let _ = c.finish_motion();
     let k = c.counters();
     let link = sim.world().link;
-    println!(
-        "{}",
-        json!({
-            "bench": "link", "summary": true, "seconds": a.seconds, "listen": a.listen.to_string(),
+    let summary = json!({
+            "bench": "link", "summary": true, "seconds": a.seconds, "listen": listen.to_string(),
+            "fci_version": version.server_version(),
             "sched_fifo": fifo, "cycles": cycles,
             "rtt_us": hist_json(&total_rtt), "client_us": hist_json(&total_client),
             "lost_cycles": k.lost_cycles - base_counters.lost_cycles,
@@ -170,10 +196,10 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
             "sim_overruns": link.sim_overruns - base_link.sim_overruns,
             "sim_paused_ms": link.skipped_ticks - base_link.skipped_ticks,
             "malformed": k.malformed, "reflexes": reflexes,
-        })
-    );
+    });
+    println!("{summary}");
     sim.shutdown();
-    Ok(ExitCode::SUCCESS)
+    Ok(summary)
 }
 
 fn merge(into: &mut RttHistogram, from: &RttHistogram) {

@@ -67,7 +67,13 @@ mod tests {
             layout: ok,
             calibration: ok,
         };
-        match parse_str(&src, Path::new("dgui.toml"), Path::new("."), &checks, Site::MayDefault) {
+        match parse_str(
+            &src,
+            Path::new("dgui.toml"),
+            Path::new("."),
+            &checks,
+            Site::MayDefault,
+        ) {
             Ok(_) => Vec::new(),
             Err(e) => e.errors,
         }
@@ -95,7 +101,10 @@ mod tests {
 
         let e = arm_errors("model = \"fr3\"\nfci_version = 5\n");
         assert_eq!(e.len(), 1, "{e:?}");
-        assert_eq!((e[0].field.as_str(), e[0].line), ("robot.fci_version", Some(4)));
+        assert_eq!(
+            (e[0].field.as_str(), e[0].line),
+            ("robot.fci_version", Some(4))
+        );
         assert_eq!(e[0].problem, Problem::Inconsistent);
         assert!(e[0].message.contains("version 10"), "{}", e[0]);
         assert!(e[0].file.ends_with("dgui.toml"));
