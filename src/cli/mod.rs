@@ -15,6 +15,7 @@ pub mod render_test_frame;
 pub mod replay;
 pub mod run;
 pub mod sim;
+pub mod sim_arm;
 pub mod sim_glasses;
 pub mod sim_robot;
 pub mod wiring;

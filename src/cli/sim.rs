@@ -53,9 +53,15 @@ pub struct Args {
     /// Scene video frame rate.
     #[arg(long, default_value_t = 25)]
     pub fps: u32,
-    /// Loopback addresses of the simulated robot and glasses.
-    #[arg(long, default_value = "127.0.0.120")]
-    pub robot: IpAddr,
+    /// The simulated robot: its loopback address, or an arm — `panda` (FCI v5, the
+    /// default) or `fr3` (FCI v10) — at the default address; `--arm` picks the arm when
+    /// an address is given here.
+    #[arg(long, default_value = "127.0.0.120", value_parser = super::sim_arm::parse_robot)]
+    pub robot: super::sim_arm::RobotArg,
+    /// The simulated arm when `--robot` is an address: panda or fr3.
+    #[arg(long, value_parser = super::sim_arm::parse_arm)]
+    pub arm: Option<dgui_rt::arm_model::Arm>,
+    /// Loopback address of the simulated glasses.
     #[arg(long, default_value = "127.0.0.121")]
     pub glasses: IpAddr,
     /// Save a few scene frames with zones and gaze drawn into this directory.
@@ -130,7 +136,11 @@ impl Args {
             height: self.height,
             fps: self.fps,
             user: self.user(),
-            robot: self.robot,
+            robot: self.robot.address(),
+            arm: self
+                .arm
+                .or(self.robot.arm())
+                .unwrap_or(dgui_rt::arm_model::Arm::Panda),
             glasses: self.glasses,
             overlay: self.overlay.clone(),
             progress: !self.json,

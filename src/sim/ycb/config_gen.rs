@@ -4,6 +4,8 @@
 //! directory.
 
 use std::net::IpAddr;
+
+use dgui_rt::arm_model::Arm;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -85,6 +87,20 @@ pub fn write(
     cam: &CameraModel,
     layout_text: &str,
 ) -> anyhow::Result<Generated> {
+    write_for(dir, robot, glasses, cam, layout_text, Arm::Panda)
+}
+
+/// [`write`] for a given arm: `[robot] model` and its FCI version.
+pub fn write_for(
+    dir: &Path,
+    robot: IpAddr,
+    glasses: IpAddr,
+    cam: &CameraModel,
+    layout_text: &str,
+    arm: Arm,
+) -> anyhow::Result<Generated> {
+    let model = arm.name();
+    let fci_version = arm.default_fci_version();
     let calibration = dir.join("camera.toml");
     let layout = dir.join("layout.toml");
     let control_socket = dir.join("control");
@@ -99,7 +115,8 @@ pub fn write(
 
 [robot]
 address = "{robot}"
-fci_version = 5
+model = "{model}"
+fci_version = {fci_version}
 
 [gripper]
 enabled = true

@@ -65,6 +65,9 @@ pub struct SessionOptions {
     pub progress_stderr: bool,
     /// A fault injected into the simulated world (virtual clock only).
     pub fault: Option<Fault>,
+    /// The simulated arm: a Panda at FCI v5 or an FR3 at v10 (the controller's config
+    /// names the same model and version).
+    pub arm: dgui_rt::arm_model::Arm,
 }
 
 /// Faults the virtual-clock session can inject, to reproduce a situation seen in the field
@@ -100,6 +103,7 @@ impl Default for SessionOptions {
             verbose: false,
             progress_stderr: false,
             fault: None,
+            arm: dgui_rt::arm_model::Arm::Panda,
         }
     }
 }
@@ -250,12 +254,13 @@ fn run_in(
     wiring: Wiring,
 ) -> anyhow::Result<SessionResult> {
     let cam = CameraModel::tobii_g2_1080p().scaled_to(o.width, o.height);
-    let generated = config_gen::write(
+    let generated = config_gen::write_for(
         dir,
         o.robot,
         o.glasses,
         &cam,
         &config_gen::ycb_layout_text(),
+        o.arm,
     )?;
     let loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
@@ -275,6 +280,7 @@ fn run_in(
             table_z: TABLE_Z,
             blocks: table::start_row(o.blocks),
             initial_q: START_Q,
+            server_version: o.arm.default_fci_version(),
             // The robot keeps its 1 kHz on its own controller; on a shared machine the
             // simulator needs the priority to stay the hardware it stands in for.
             fifo_priority: Some(85),
