@@ -13,6 +13,7 @@
 use nalgebra::{Isometry3, Vector3};
 
 use crate::kinematics::{self, Jacobian, Joints};
+use crate::ratelimit::JointLimits;
 
 /// The arms dgui knows.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -126,6 +127,22 @@ impl ArmModel {
         j
     }
 
+    /// The rate limiter's envelope for this arm: velocity capped at `dq_cap`, acceleration
+    /// and jerk at `fraction` of the arm's limits (for the Panda, the same numbers as
+    /// [`JointLimits::panda`]).
+    pub fn joint_limits(&self, dq_cap: f64, fraction: f64) -> JointLimits {
+        let mut l = JointLimits {
+            dq_max: [dq_cap; 7],
+            ddq_max: self.ddq_max,
+            dddq_max: self.dddq_max,
+        };
+        for i in 0..7 {
+            l.ddq_max[i] *= fraction;
+            l.dddq_max[i] *= fraction;
+        }
+        l
+    }
+
     /// Every joint inside [q_min, q_max].
     pub fn within_limits(&self, q: &Joints) -> bool {
         (0..7).all(|i| q[i] >= self.q_min[i] && q[i] <= self.q_max[i])
@@ -146,6 +163,14 @@ mod tests {
         let a = PANDA.flange(&q);
         let b = kinematics::flange(&q);
         assert!((a.translation.vector - b.translation.vector).norm() < 1e-15);
+    }
+
+    #[test]
+    fn panda_rate_limits_are_the_existing_ones_and_the_fr3s_are_its_own() {
+        assert_eq!(PANDA.joint_limits(1.0, 0.8), JointLimits::panda(1.0, 0.8));
+        let f = FR3.joint_limits(1.0, 0.8);
+        assert_eq!(f.ddq_max, [8.0; 7]);
+        assert_eq!(f.dddq_max, [4000.0; 7]);
     }
 
     #[test]
@@ -171,6 +196,30 @@ mod tests {
     }
 
     proptest! {
+        /// Requirement (design §4.5) on an FR3: with the FR3's ranges in the servo, no joint
+        /// inside the margin of an FR3 limit is ever commanded further toward it — also
+        /// where the Panda's ranges would still allow it (joint 6 below 0.64 rad, …).
+        #[test]
+        fn fr3_servo_never_drives_a_joint_into_its_limit_margin(
+            qf in prop::array::uniform7(0.0f64..1.0),
+            v in prop::array::uniform3(-0.3f64..0.3),
+        ) {
+            use crate::servo::{solve, ServoConfig};
+            let cfg = ServoConfig { q_min: FR3.q_min, q_max: FR3.q_max, ..ServoConfig::DEFAULT };
+            let mut q = [0.0; 7];
+            for i in 0..7 {
+                q[i] = FR3.q_min[i] + qf[i] * (FR3.q_max[i] - FR3.q_min[i]);
+            }
+            let tcp = kinematics::franka_hand_tcp();
+            let hold = FR3.forward(&q, &tcp).rotation;
+            let out = solve(&cfg, &tcp, &q, &v, &hold);
+            for i in 0..7 {
+                let into_max = out.dq[i] > 0.0 && q[i] > FR3.q_max[i] - cfg.joint_margin;
+                let into_min = out.dq[i] < 0.0 && q[i] < FR3.q_min[i] + cfg.joint_margin;
+                prop_assert!(!into_max && !into_min, "joint {} at {} commanded {}", i + 1, q[i], out.dq[i]);
+            }
+        }
+
         #[test]
         fn fr3_jacobian_matches_finite_differences(
             q in prop::array::uniform7(-1.0f64..1.0)

@@ -24,6 +24,10 @@ pub struct ServoConfig {
     /// Orientation-hold gain (1/s) and the largest corrective rotation speed (rad/s).
     pub rot_gain: f64,
     pub rot_speed_max: f64,
+    /// The arm's joint ranges the margin is kept from (the Panda's by default; see
+    /// [`crate::arm_model`] for the FR3's).
+    pub q_min: Joints,
+    pub q_max: Joints,
 }
 
 impl ServoConfig {
@@ -37,6 +41,8 @@ impl ServoConfig {
         ee_speed_max: 0.6,
         rot_gain: 2.0,
         rot_speed_max: 0.5,
+        q_min: Q_MIN,
+        q_max: Q_MAX,
     };
 }
 
@@ -188,9 +194,9 @@ pub fn solve(
             continue;
         }
         let d = if dq[i] > 0.0 {
-            Q_MAX[i] - q[i]
+            cfg.q_max[i] - q[i]
         } else {
-            q[i] - Q_MIN[i]
+            q[i] - cfg.q_min[i]
         } - cfg.joint_margin;
         if d <= 0.0 {
             scale = 0.0;

@@ -17,6 +17,14 @@ pub fn exec_config(c: &Config) -> ExecConfig {
     e.servo.cond_lower = c.limits.cond_lower;
     e.servo.cond_stop = c.limits.cond_stop;
     e.joints = JointLimits::panda(c.limits.joint_speed_max, 0.8);
+    // An FR3 brakes within its own acceleration/jerk limits and keeps its margin from its
+    // own (mostly narrower) joint ranges.
+    if let Some(arm) = dgui_rt::arm_model::Arm::from_name(&c.robot.model) {
+        let m = arm.model();
+        e.joints = m.joint_limits(c.limits.joint_speed_max, 0.8);
+        e.servo.q_min = m.q_min;
+        e.servo.q_max = m.q_max;
+    }
     e.stale = Duration::from_millis(c.limits.stale_ms);
     e.force.threshold_n = c.safety.force_n;
     e.force.samples = c.safety.force_filter_samples.clamp(1, 255) as u8;
