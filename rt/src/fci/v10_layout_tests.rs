@@ -307,3 +307,77 @@ fn v10_robot_model_header_announces_the_urdf() {
     assert_eq!(u32_at(&out, 8), 1013);
     assert_eq!(out[12], 0);
 }
+
+mod robustness {
+    //! Bad bytes are errors at v10 too, never panics: every v10 decoder and transcoder over
+    //! random input and over mutations of valid messages.
+    use super::super::v10::*;
+    use super::super::*;
+    use proptest::prelude::*;
+
+    fn all(bytes: &[u8]) {
+        let mut s = RobotState::default();
+        let before = s;
+        if decode_state_into(&mut s, bytes).is_err() {
+            assert_eq!(s, before, "a refused state left the old one alone");
+        }
+        let _ = decode_command(bytes);
+        let mut out = [0u8; MAX_FIXED_MESSAGE];
+        let _ = request_to_v10(bytes, &mut out);
+        let _ = request_from_v10(bytes, &mut out);
+        let _ = response_to_v10(bytes, &mut out);
+        let _ = response_from_v10(bytes, &mut out);
+        // A too-small output buffer is an error, not a panic.
+        let mut tiny = [0u8; 13];
+        let _ = request_to_v10(bytes, &mut tiny);
+        let _ = response_from_v10(bytes, &mut tiny);
+    }
+
+    fn valid_move_v10() -> Vec<u8> {
+        let req = MoveRequest::new(
+            MoveControllerMode::JointImpedance,
+            MoveMotionGeneratorMode::JointVelocity,
+        );
+        let mut v5 = [0u8; 512];
+        let n = encode_request::<Move>(3, &req, &mut v5).unwrap();
+        let mut out = [0u8; 512];
+        let m = request_to_v10(&v5[..n], &mut out).unwrap();
+        out[..m].to_vec()
+    }
+
+    proptest! {
+        #[test]
+        fn v10_decoders_never_panic_on_random_bytes(
+            bytes in proptest::collection::vec(any::<u8>(), 0..1500)
+        ) {
+            all(&bytes);
+        }
+
+        #[test]
+        fn v10_decoders_never_panic_on_mutated_messages(
+            which in 0usize..3,
+            flips in proptest::collection::vec((0usize..1377, any::<u8>()), 1..8),
+            cut in 0usize..1400,
+        ) {
+            let mut msg = match which {
+                0 => {
+                    let mut b = vec![0u8; STATE_LEN];
+                    encode_state(&RobotState::default(), &mut b).unwrap();
+                    b
+                }
+                1 => {
+                    let mut b = vec![0u8; COMMAND_LEN];
+                    encode_command(&RobotCommand::default(), &mut b).unwrap();
+                    b
+                }
+                _ => valid_move_v10(),
+            };
+            for (at, v) in flips {
+                let n = msg.len();
+                msg[at % n] = v;
+            }
+            all(&msg);
+            all(&msg[..cut.min(msg.len())]);
+        }
+    }
+}
