@@ -8,13 +8,13 @@
 //!
 //! Tracking is ideal (measured = commanded): the simulator has no link dynamics.
 
+use dgui_rt::arm_model::{ArmModel, PANDA};
 use dgui_rt::fci::errors::flags_from_mask;
 use dgui_rt::fci::{
     AutomaticErrorRecoveryStatus, ControllerMode, FrankaError, MoveControllerMode,
     MoveMotionGeneratorMode, MoveRequest, MoveStatus, RobotCommand, RobotMode,
     SetCollisionBehaviorRequest, StopMoveStatus, ERROR_COUNT,
 };
-use dgui_rt::kinematics::{DDDQ_MAX, DDQ_MAX, DQ_MAX, Q_MAX, Q_MIN};
 
 /// Control period (s).
 pub const DT: f64 = 0.001;
@@ -155,11 +155,14 @@ pub struct Arm {
     prev_wrench: [f64; 6],
     prev_tau: [f64; 7],
     pending_recovery: Option<u32>,
+    /// Whose limits the arm enforces (the Panda's unless it serves as an FR3).
+    pub model: &'static ArmModel,
 }
 
 impl Arm {
     pub fn new(q: [f64; 7], loss_limit: u32) -> Arm {
         Arm {
+            model: &PANDA,
             q,
             dq: [0.0; 7],
             ddq: [0.0; 7],
@@ -377,13 +380,13 @@ impl Arm {
         // becomes zero velocity and must itself be reachable within the limits.
         let target = if finished { [0.0; 7] } else { target };
         let mut violations = if fresh {
-            check_limits(&self.dq, &self.ddq, &target)
+            check_limits_for(self.model, &self.dq, &self.ddq, &target)
         } else {
             0
         };
         for (i, t) in target.iter().enumerate() {
             let q_next = self.q[i] + t * DT;
-            if !(Q_MIN[i]..=Q_MAX[i]).contains(&q_next) {
+            if !(self.model.q_min[i]..=self.model.q_max[i]).contains(&q_next) {
                 violations |= FrankaError::JointPositionLimitsViolation.bit();
             }
         }
@@ -408,7 +411,7 @@ impl Arm {
 
     /// The robot's own stop after StopMove: half the acceleration limit, per joint.
     fn decelerate(&mut self) {
-        for (i, a_max) in DDQ_MAX.iter().enumerate() {
+        for (i, a_max) in self.model.ddq_max.iter().enumerate() {
             let dv = 0.5 * a_max * DT;
             let v = self.dq[i];
             let nv = if v.abs() <= dv {
@@ -506,6 +509,16 @@ impl Arm {
 /// Velocity, acceleration and jerk of a new joint velocity command against the previous
 /// cycle (finite differences at 1 kHz), as error bits.
 pub fn check_limits(dq_prev: &[f64; 7], ddq_prev: &[f64; 7], dq_new: &[f64; 7]) -> u64 {
+    check_limits_for(&PANDA, dq_prev, ddq_prev, dq_new)
+}
+
+/// [`check_limits`] against another arm's limits (the FR3's when serving FCI v10).
+pub fn check_limits_for(
+    m: &ArmModel,
+    dq_prev: &[f64; 7],
+    ddq_prev: &[f64; 7],
+    dq_new: &[f64; 7],
+) -> u64 {
     let mut mask = 0;
     let over = |v: f64, limit: f64| v.abs() > limit * (1.0 + LIMIT_SLACK);
     for i in 0..7 {
@@ -513,15 +526,15 @@ pub fn check_limits(dq_prev: &[f64; 7], ddq_prev: &[f64; 7], dq_new: &[f64; 7]) 
             mask |= FrankaError::JointMotionGeneratorVelocityLimitsViolation.bit();
             continue;
         }
-        if over(dq_new[i], DQ_MAX[i]) {
+        if over(dq_new[i], m.dq_max[i]) {
             mask |= FrankaError::JointMotionGeneratorVelocityLimitsViolation.bit();
         }
         let ddq = (dq_new[i] - dq_prev[i]) / DT;
-        if over(ddq, DDQ_MAX[i]) {
+        if over(ddq, m.ddq_max[i]) {
             mask |= FrankaError::JointMotionGeneratorVelocityDiscontinuity.bit();
         }
         let jerk = (ddq - ddq_prev[i]) / DT;
-        if over(jerk, DDDQ_MAX[i]) {
+        if over(jerk, m.dddq_max[i]) {
             mask |= FrankaError::JointMotionGeneratorAccelerationDiscontinuity.bit();
         }
     }

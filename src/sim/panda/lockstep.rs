@@ -14,7 +14,6 @@ use dgui_rt::fci::gripper::{
 };
 use dgui_rt::fci::{
     self, CodecError, CommandHeader, ConnectResponse, ConnectStatus, ProtocolVersion, RobotCommand,
-    RobotState,
 };
 
 use super::arm::{Arm, ArmEvent, ArmMode};
@@ -37,13 +36,19 @@ pub struct LockstepPanda {
     pending: Option<RobotCommand>,
     newest_command_id: u64,
     last_sent: u64,
-    state_buf: [u8; RobotState::WIRE_LEN],
+    state_buf: [u8; fci::MAX_STATE_LEN],
+    /// The wire format of `server_version` (v5 when it names none).
+    proto: ProtocolVersion,
+    urdf: String,
 }
 
 impl LockstepPanda {
     pub fn new(cfg: &SimConfig) -> LockstepPanda {
         let mut arm = Arm::new(cfg.initial_q, cfg.loss_limit);
         arm.recovery_ms = cfg.recovery_ms;
+        if cfg.server_version == 10 {
+            arm.model = &dgui_rt::arm_model::FR3;
+        }
         let world = World::new(cfg.table_z, cfg.stiffness, &cfg.blocks);
         LockstepPanda {
             core: PandaCore::new(arm, world, 0),
@@ -57,7 +62,14 @@ impl LockstepPanda {
             pending: None,
             newest_command_id: 0,
             last_sent: 0,
-            state_buf: [0u8; RobotState::WIRE_LEN],
+            state_buf: [0u8; fci::MAX_STATE_LEN],
+            proto: ProtocolVersion::from_server_version(cfg.server_version)
+                .unwrap_or(ProtocolVersion::V5),
+            urdf: if cfg.server_version == 10 {
+                super::urdf::urdf(&dgui_rt::arm_model::FR3)
+            } else {
+                String::new()
+            },
         }
     }
 
@@ -67,8 +79,7 @@ impl LockstepPanda {
             let (h, req) = fci::decode_request::<fci::Connect>(msg)?;
             let server = self.server_version;
             let ok =
-                // Lock-step serves the v5 wire format only.
-                req.version == server && ProtocolVersion::from_server_version(server) == Some(ProtocolVersion::V5);
+                req.version == server && ProtocolVersion::from_server_version(server).is_some();
             let status = if ok {
                 ConnectStatus::Success
             } else {
@@ -88,7 +99,26 @@ impl LockstepPanda {
             return Ok(());
         }
         CommandHeader::frame_len(msg)?;
-        handle_robot_request(&mut self.core, msg, &mut self.robot_tx).map(|_| ())
+        if self.proto == ProtocolVersion::V5 {
+            return handle_robot_request(&mut self.core, msg, &mut self.robot_tx).map(|_| ());
+        }
+        match super::fci_v10::inbound(self.proto, msg.to_vec())? {
+            super::fci_v10::Inbound::RobotModel(id) => {
+                super::fci_v10::robot_model_answer(id, &self.urdf, &mut self.robot_tx);
+                Ok(())
+            }
+            super::fci_v10::Inbound::V5(m) => {
+                let mut v5 = Vec::new();
+                let r = handle_robot_request(&mut self.core, &m, &mut v5).map(|_| ());
+                super::fci_v10::outbound(self.proto, &v5, &mut self.robot_tx);
+                r
+            }
+        }
+    }
+
+    /// The FCI version this robot speaks.
+    pub fn protocol(&self) -> ProtocolVersion {
+        self.proto
     }
 
     /// One framed request on the hand's TCP connection (Connect first).
@@ -132,7 +162,7 @@ impl LockstepPanda {
 
     /// One RobotCommand datagram from the client, checked as the server checks it.
     pub fn command(&mut self, bytes: &[u8]) {
-        let cmd = match RobotCommand::decode(bytes) {
+        let cmd = match self.proto.decode_command(bytes) {
             Ok(c) => c,
             Err(_) => {
                 self.stats.malformed += 1;
@@ -175,16 +205,26 @@ impl LockstepPanda {
             }
         }
         if self.robot_connected {
-            encode_arm_events(&events, &mut self.robot_tx);
+            if self.proto == ProtocolVersion::V5 {
+                encode_arm_events(&events, &mut self.robot_tx);
+            } else {
+                let mut v5 = Vec::new();
+                encode_arm_events(&events, &mut v5);
+                super::fci_v10::outbound(self.proto, &v5, &mut self.robot_tx);
+            }
         }
         if let Some(d) = hand {
             encode_hand_done(d, &mut self.gripper_pending, &mut self.gripper_tx);
         }
-        if !self.robot_connected || self.core.state().encode(&mut self.state_buf).is_err() {
+        if !self.robot_connected {
             return None;
         }
+        let n = self
+            .proto
+            .encode_state(self.core.state(), &mut self.state_buf)
+            .ok()?;
         self.stats.states_sent += 1;
         self.last_sent = self.core.now_ms;
-        Some(&self.state_buf)
+        Some(&self.state_buf[..n])
     }
 }

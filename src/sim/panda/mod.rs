@@ -15,6 +15,7 @@
 
 pub mod arm;
 pub mod core;
+mod fci_v10;
 pub mod hand;
 pub mod lockstep;
 pub mod scripted;

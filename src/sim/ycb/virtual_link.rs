@@ -26,7 +26,10 @@ pub enum Motion {
 }
 
 pub struct VirtualLink {
-    cmd: [u8; RobotCommand::WIRE_LEN],
+    cmd: [u8; fci::MAX_COMMAND_LEN],
+    cmd_len: usize,
+    /// The wire format spoken (the robot must answer Connect with the same version).
+    version: fci::ProtocolVersion,
     cmd_ready: bool,
     pub motion: Motion,
     next_id: u32,
@@ -54,7 +57,9 @@ pub fn to_input(s: &RobotState) -> RobotInput {
 impl VirtualLink {
     pub fn new(collision: SetCollisionBehaviorRequest) -> Self {
         VirtualLink {
-            cmd: [0u8; RobotCommand::WIRE_LEN],
+            cmd: [0u8; fci::MAX_COMMAND_LEN],
+            cmd_len: 0,
+            version: fci::ProtocolVersion::V5,
             cmd_ready: false,
             motion: Motion::Idle,
             next_id: 1,
@@ -73,22 +78,58 @@ impl VirtualLink {
         self.next_id += 1;
         let mut buf = [0u8; 1024];
         let n = fci::encode_request::<S>(id, req, &mut buf)?;
-        robot.robot_request(&buf[..n])?;
+        if self.version == fci::ProtocolVersion::V10 {
+            let mut v10 = [0u8; 1024];
+            let m = fci::v10::request_to_v10(&buf[..n], &mut v10)?;
+            robot.robot_request(&v10[..m])?;
+        } else {
+            robot.robot_request(&buf[..n])?;
+        }
         Ok(id)
     }
 
-    /// Connect (version 5), as `FciClient::connect` opens the session.
+    /// Speak `version` instead of v5 (an FR3 at v10).
+    pub fn with_version(mut self, version: fci::ProtocolVersion) -> Self {
+        self.version = version;
+        self
+    }
+
+    /// Decodes one state datagram of the link's version.
+    pub fn decode_state(&self, bytes: &[u8]) -> Result<RobotState, CodecError> {
+        let mut s = RobotState::default();
+        self.version.decode_state_into(&mut s, bytes)?;
+        Ok(s)
+    }
+
+    /// The first whole response in `rx`, in its v5 form, removed from `rx`.
+    fn next_response(&mut self) -> Result<Option<Vec<u8>>, CodecError> {
+        let Some(n) = CommandHeader::frame_len(&self.rx)? else {
+            return Ok(None);
+        };
+        if n > self.rx.len() {
+            return Ok(None);
+        }
+        let msg: Vec<u8> = self.rx.drain(..n).collect();
+        if self.version == fci::ProtocolVersion::V10 {
+            let mut v5 = [0u8; 512];
+            let m = fci::v10::response_from_v10(&msg, &mut v5)?;
+            return Ok(Some(v5[..m].to_vec()));
+        }
+        Ok(Some(msg))
+    }
+
+    /// Connect (the link's version), as `FciClient::connect` opens the session.
     pub fn connect(&mut self, robot: &mut LockstepPanda) -> anyhow::Result<()> {
         let req = ConnectRequest {
-            version: fci::ProtocolVersion::CURRENT.server_version(),
+            version: self.version.server_version(),
             udp_port: 0,
         };
         self.request::<fci::Connect>(robot, &req)?;
         robot.take_robot_tx(&mut self.rx);
-        let n = CommandHeader::frame_len(&self.rx)?.unwrap_or(usize::MAX);
-        anyhow::ensure!(n <= self.rx.len(), "no Connect response");
-        let (_, resp) = fci::decode_response::<fci::Connect>(&self.rx[..n])?;
-        self.rx.drain(..n);
+        let msg = self
+            .next_response()?
+            .ok_or_else(|| anyhow::anyhow!("no Connect response"))?;
+        let (_, resp) = fci::decode_response::<fci::Connect>(&msg)?;
         anyhow::ensure!(
             resp.status == ConnectStatus::Success,
             "robot refused Connect: version {}",
@@ -124,11 +165,7 @@ impl VirtualLink {
     /// Reads the robot's responses: a Move's final status, a recovery's answer.
     pub fn poll(&mut self, robot: &mut LockstepPanda) -> anyhow::Result<()> {
         robot.take_robot_tx(&mut self.rx);
-        while let Some(n) = CommandHeader::frame_len(&self.rx)? {
-            if n > self.rx.len() {
-                break;
-            }
-            let msg: Vec<u8> = self.rx.drain(..n).collect();
+        while let Some(msg) = self.next_response()? {
             let h = CommandHeader::decode(&msg)?;
             match h.command()? {
                 Command::Move => {
@@ -161,7 +198,7 @@ impl VirtualLink {
 
     /// The command datagram the executive sent for the newest state, if any.
     pub fn take_command(&mut self) -> Option<&[u8]> {
-        std::mem::take(&mut self.cmd_ready).then_some(&self.cmd[..])
+        std::mem::take(&mut self.cmd_ready).then_some(&self.cmd[..self.cmd_len])
     }
 }
 
@@ -177,8 +214,12 @@ impl RobotLink for VirtualLink {
             Motion::Ended { .. } => return Err(LinkError::MotionAborted),
             Motion::Idle => return Err(LinkError::MotionAborted),
         }
-        RobotCommand::joint_velocity(message_id, *dq_c)
-            .encode(&mut self.cmd)
+        self.cmd_len = self
+            .version
+            .encode_command(
+                &RobotCommand::joint_velocity(message_id, *dq_c),
+                &mut self.cmd,
+            )
             .map_err(|_| LinkError::Disconnected)?;
         self.cmd_ready = true;
         Ok(())

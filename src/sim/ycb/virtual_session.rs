@@ -41,7 +41,7 @@ use std::sync::{Arc, Mutex};
 
 use anyhow::Context;
 use dgui_rt::executive::Executive;
-use dgui_rt::fci::{AutomaticErrorRecoveryStatus, RobotMode, RobotState};
+use dgui_rt::fci::{AutomaticErrorRecoveryStatus, RobotMode};
 use dgui_rt::health::Health;
 use dgui_rt::intent::Action;
 use dgui_rt::mode::Mode;
@@ -218,12 +218,13 @@ pub fn run_virtual(o: &SessionOptions, record: Option<&Path>) -> anyhow::Result<
 fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
     let wall0 = std::time::Instant::now();
     let cam = CameraModel::tobii_g2_1080p().scaled_to(o.width, o.height);
-    let generated = config_gen::write(
+    let generated = config_gen::write_for(
         dir,
         o.robot,
         o.glasses,
         &cam,
         &config_gen::ycb_layout_text(),
+        o.arm,
     )?;
     let loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
@@ -239,6 +240,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
 
     // The simulated world.
     let mut robot = LockstepPanda::new(&SimConfig {
+        server_version: o.arm.default_fci_version(),
         table_z: TABLE_Z,
         blocks: table::start_row(o.blocks),
         initial_q: START_Q,
@@ -310,7 +312,8 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
     );
     let mut link = VirtualLink::new(crate::exec::fci_link::collision_from_config(
         &cfg.robot.collision,
-    ));
+    ))
+    .with_version(robot.protocol());
     link.connect(&mut robot)?;
     link.prepare(&mut robot)?;
     health.robot_link.store(true, Ordering::Release);
@@ -356,7 +359,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
         if let Some(cmd) = link.take_command() {
             robot.command(cmd);
         }
-        let got_state = robot.tick().map(RobotState::decode).transpose()?;
+        let got_state = robot.tick().map(|b| link.decode_state(b)).transpose()?;
         link.poll(&mut robot)?;
         if let Some(g) = gripper.as_mut() {
             g.poll(&mut robot, &mut host.gripper, &health, now)?;

@@ -42,7 +42,7 @@ use crate::robot::poll;
 
 mod gripper;
 mod sockets;
-mod v10;
+use super::fci_v10 as v10;
 
 pub(super) use sockets::Sockets;
 use sockets::{ReadOutcome, Session};
@@ -96,6 +96,7 @@ pub(super) fn run(cfg: SimConfig, sockets: Sockets, shared: Arc<Shared>) {
     }
     let mut arm = Arm::new(cfg.initial_q, cfg.loss_limit);
     arm.recovery_ms = cfg.recovery_ms;
+    arm.model = arm_for(cfg.server_version).model();
     let world = World::new(cfg.table_z, cfg.stiffness, &cfg.blocks);
     info!(
         "sim-robot on {} (robot TCP/UDP {COMMAND_PORT}, gripper TCP/UDP {GRIPPER_PORT}), FCI server version {}, \
