@@ -244,7 +244,8 @@ mod tests {
         if let Some(c) = link.take_command() {
             robot.command(c);
         }
-        let s = RobotState::decode(robot.tick().expect("connected")).expect("state decodes");
+        let bytes = robot.tick().expect("connected").to_vec();
+        let s = link.decode_state(&bytes).expect("state decodes");
         link.poll(robot).expect("responses decode");
         match dq {
             Some(dq) => link.send(s.message_id, dq).is_ok(),
@@ -298,5 +299,60 @@ mod tests {
         );
         link.prepare(&mut robot).unwrap();
         assert!(step(&mut robot, &mut link, Some(&[0.0; 7])));
+    }
+
+    /// The FR3 at v10 in lock-step: the robot refuses a v5 link, serves a v10 one, and
+    /// reflexes on a jerk the Panda would allow but the FR3's 5000 rad/s³ does not.
+    #[test]
+    fn fr3_at_v10_refuses_v5_and_enforces_its_own_jerk_limit() {
+        let cfg = SimConfig {
+            server_version: 10,
+            ..SimConfig::default()
+        };
+        let collision = crate::robot::collision::collision_behavior_near(35.0);
+        let mut robot = LockstepPanda::new(&cfg);
+        let mut v5 = VirtualLink::new(collision);
+        assert!(
+            v5.connect(&mut robot).is_err(),
+            "a v5 client at a v10 robot"
+        );
+        let mut robot = LockstepPanda::new(&cfg);
+        assert_eq!(robot.protocol(), fci::ProtocolVersion::V10);
+        let mut link = VirtualLink::new(collision).with_version(fci::ProtocolVersion::V10);
+        link.connect(&mut robot).unwrap();
+        link.prepare(&mut robot).unwrap();
+        for _ in 0..10 {
+            assert!(step(&mut robot, &mut link, Some(&[0.0; 7])));
+        }
+        // Joint 1 acceleration ramping at 7000 rad/s³: under the Panda's 7500 for J1,
+        // over the FR3's 5000.
+        let mut aborted = false;
+        let mut dq = [0.0; 7];
+        for k in 1..=3 {
+            dq[0] += 7000.0 * 1e-6 * k as f64;
+            if !step(&mut robot, &mut link, Some(&dq)) {
+                aborted = true;
+                break;
+            }
+        }
+        for _ in 0..3 {
+            if aborted {
+                break;
+            }
+            aborted = !step(&mut robot, &mut link, Some(&dq));
+        }
+        assert!(aborted, "{:?}", link.motion);
+        assert!(
+            matches!(link.motion, Motion::Ended { status } if status == MoveStatus::ReflexAborted)
+        );
+        assert_eq!(robot.stats.reflexes, 1);
+        assert!(
+            crate::sim::panda::arm::check_limits(
+                &[0.0; 7],
+                &[0.0; 7],
+                &[0.007, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+            ) == 0,
+            "the Panda's limits allow the same first step"
+        );
     }
 }
