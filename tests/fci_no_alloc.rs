@@ -89,21 +89,37 @@ fn client_cycle_does_not_allocate_once_moving_at_v10() {
         },
     )
     .expect("v10 client connects");
-    start_velocity_motion(&mut c);
-    drive(&mut c, 50, |_, _| [0.0; 7]).unwrap();
-    let before = ALLOCS.load(Ordering::Relaxed);
-    TRACK.with(|t| t.set(true));
-    let result = drive(&mut c, 1000, |k, _| {
-        let mut dq = [0.0; 7];
-        dq[0] = 0.1 * profile(k, 1000, 300);
-        dq
-    });
-    TRACK.with(|t| t.set(false));
-    result.unwrap();
-    assert_eq!(
-        ALLOCS.load(Ordering::Relaxed) - before,
-        0,
-        "allocations in 1000 v10 client cycles"
-    );
-    assert_eq!(c.finish_motion(), Ok(MoveStatus::Success));
+    // Two simulators and clients share two cores here: if the robot trips its 20-lost-
+    // commands rule, show it, recover as the appliance does, and measure again.
+    for attempt in 1..=3 {
+        start_velocity_motion(&mut c);
+        let warm = drive(&mut c, 50, |_, _| [0.0; 7]);
+        let before = ALLOCS.load(Ordering::Relaxed);
+        TRACK.with(|t| t.set(true));
+        let result = warm.and_then(|_| {
+            drive(&mut c, 1000, |k, _| {
+                let mut dq = [0.0; 7];
+                dq[0] = 0.1 * profile(k, 1000, 300);
+                dq
+            })
+        });
+        TRACK.with(|t| t.set(false));
+        match result {
+            Ok(_) => {
+                assert_eq!(
+                    ALLOCS.load(Ordering::Relaxed) - before,
+                    0,
+                    "allocations in 1000 v10 client cycles"
+                );
+                assert_eq!(c.finish_motion(), Ok(MoveStatus::Success));
+                return;
+            }
+            Err(e) => {
+                println!("attempt {attempt}: the robot ended the motion ({e:?}); recovering");
+                c.automatic_error_recovery().expect("recovery");
+                c.clear_ended_motion();
+            }
+        }
+    }
+    panic!("three motions in a row were stopped by the robot");
 }
