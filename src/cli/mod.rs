@@ -41,7 +41,7 @@ pub enum Command {
     CheckConfig(check_config::Args),
     /// Talk to a running service: status, arm, disarm, pause, resume, reset-estop, …
     Ctl(ctl::Args),
-    /// Simulated Franka Panda speaking FCI (robot :1337, gripper :1338).
+    /// Simulated Franka arm speaking FCI: Panda v5 or FR3 v10 (robot :1337, gripper :1338).
     SimRobot(sim_robot::Args),
     /// Simulated Tobii Pro Glasses 2 (gaze JSON + scene video).
     SimGlasses(sim_glasses::Args),

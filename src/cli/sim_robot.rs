@@ -9,7 +9,9 @@ use dgui_rt::time::{Clock, MonotonicClock};
 use crate::sim::panda::{SimConfig, SimPanda};
 
 #[derive(clap::Args, Debug)]
-#[command(about = "Simulated Franka Panda speaking FCI v5: robot on TCP/UDP 1337, gripper on 1338")]
+#[command(
+    about = "Simulated Franka arm: a Panda at FCI v5 or (--version 10) an FR3 at v10; robot on TCP/UDP 1337, gripper on 1338"
+)]
 pub struct Args {
     /// Address to serve on (use distinct 127.0.0.N for parallel robots).
     #[arg(long, default_value = "127.0.0.1")]
