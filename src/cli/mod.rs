@@ -18,6 +18,7 @@ pub mod replay;
 pub mod replay_events;
 pub mod run;
 pub mod sim;
+pub mod sim_arm;
 pub mod sim_glasses;
 pub mod sim_robot;
 pub mod tobii;
@@ -44,7 +45,7 @@ pub enum Command {
     CheckConfig(check_config::Args),
     /// Talk to a running service: status, arm, disarm, pause, resume, reset-estop, …
     Ctl(ctl::Args),
-    /// Simulated Franka Panda speaking FCI (robot :1337, gripper :1338).
+    /// Simulated Franka arm speaking FCI: Panda v5 or FR3 v10 (robot :1337, gripper :1338).
     SimRobot(sim_robot::Args),
     /// Simulated Tobii Pro Glasses 2 (gaze JSON + scene video).
     SimGlasses(sim_glasses::Args),

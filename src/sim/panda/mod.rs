@@ -15,12 +15,14 @@
 
 pub mod arm;
 pub mod core;
+mod fci_v10;
 pub mod hand;
 pub mod lockstep;
 pub mod scripted;
 mod server;
 pub mod service;
 pub mod stats;
+pub mod urdf;
 pub mod view;
 pub mod world;
 

@@ -69,6 +69,9 @@ pub struct SessionOptions {
     pub mqtt: Option<String>,
     /// Add the environment card's lamp button, pressed once by the user (`env_card`).
     pub env_card: bool,
+    /// The simulated arm: a Panda at FCI v5 or an FR3 at v10 (the controller's config
+    /// names the same model and version).
+    pub arm: dgui_rt::arm_model::Arm,
 }
 
 /// Faults the virtual-clock session can inject, to reproduce a situation seen in the field
@@ -106,6 +109,7 @@ impl Default for SessionOptions {
             fault: None,
             mqtt: None,
             env_card: false,
+            arm: dgui_rt::arm_model::Arm::Panda,
         }
     }
 }
@@ -259,12 +263,13 @@ fn run_in(
     wiring: Wiring,
 ) -> anyhow::Result<SessionResult> {
     let cam = CameraModel::tobii_g2_1080p().scaled_to(o.width, o.height);
-    let generated = config_gen::write(
+    let generated = config_gen::write_for(
         dir,
         o.robot,
         o.glasses,
         &cam,
         &super::env_card::layout_text(o.env_card),
+        o.arm,
     )?;
     if let Some(broker) = &o.mqtt {
         config_gen::append_mqtt(&generated.config, broker)?;
@@ -287,6 +292,7 @@ fn run_in(
             table_z: TABLE_Z,
             blocks: table::start_row(o.blocks),
             initial_q: START_Q,
+            server_version: o.arm.default_fci_version(),
             // The robot keeps its 1 kHz on its own controller; on a shared machine the
             // simulator needs the priority to stay the hardware it stands in for.
             fifo_priority: Some(85),
