@@ -21,7 +21,7 @@ host="$(rustc +nightly -vV | sed -n 's/^host: //p')"
 cargo +nightly build --release --quiet --bins --target "$host"
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
-for t in datagram mpegts fci_decode control csv_layout; do
+for t in datagram mpegts rtp fci_decode control csv_layout; do
   corpus="$out/corpus-$t"
   mkdir -p "$corpus"
   [[ -d "seeds/$t" ]] && cp -r "seeds/$t/." "$corpus/"

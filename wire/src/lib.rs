@@ -4,4 +4,6 @@
 
 pub mod control;
 pub mod mpegts;
+pub mod rtp;
+pub mod rtsp;
 pub mod tobii;
