@@ -16,6 +16,7 @@ pub mod replay;
 pub mod run;
 pub mod sim;
 pub mod sim_glasses;
+pub mod sim_neon;
 pub mod sim_robot;
 pub mod wiring;
 

@@ -47,6 +47,13 @@ pub struct Args {
     /// Instead of serving, write a recording folder of `duration` seconds and exit.
     #[arg(long)]
     record_to: Option<std::path::PathBuf>,
+    /// Which glasses: tobii, or neon (REST :8080, RTSP :8086; the Neon's own 1600x1200@30
+    /// and 200 Hz gaze where --width/--height/--fps/--gaze-hz keep the Tobii defaults).
+    #[arg(long, value_enum, default_value = "tobii")]
+    kind: crate::gaze::kind::GlassesKind,
+    /// Neon only: take the glasses off (worn = 0) after this many seconds.
+    #[arg(long)]
+    take_off_after: Option<f64>,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -57,6 +64,9 @@ enum VideoArg {
 }
 
 pub fn main(a: Args) -> anyhow::Result<ExitCode> {
+    if a.kind == crate::gaze::kind::GlassesKind::Neon {
+        return super::sim_neon::main(neon_opts(&a));
+    }
     let cfg = SimGlassesConfig {
         listen: a.listen,
         port: a.port,
@@ -129,4 +139,20 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     }
     sim.shutdown();
     Ok(ExitCode::SUCCESS)
+}
+
+fn neon_opts(a: &Args) -> super::sim_neon::Opts {
+    let given = |v: i64, tobii_default: i64| (v != tobii_default).then_some(v);
+    super::sim_neon::Opts {
+        listen: a.listen,
+        http_port: (a.port != crate::gaze::TOBII_PORT).then_some(a.port),
+        gaze_hz: given(a.gaze_hz.into(), 50).map(|v| v as u32),
+        fps: given(a.fps.into(), 25).map(|v| v as u32),
+        width: given(a.width.into(), 1920).map(|v| v as i32),
+        height: given(a.height.into(), 1080).map(|v| v as i32),
+        video: a.video != VideoArg::None,
+        stamp: a.stamp,
+        duration: a.duration,
+        take_off_after: a.take_off_after,
+    }
 }

@@ -28,6 +28,7 @@ pub mod clock;
 pub mod config;
 pub mod counters;
 pub mod decoder;
+pub mod kind;
 pub mod link;
 pub mod live_core;
 pub mod merge;

@@ -20,6 +20,7 @@
 
 pub mod encoder;
 pub mod lockstep;
+pub mod neon;
 pub mod offline;
 pub mod producers;
 pub mod rtsp;
