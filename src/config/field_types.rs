@@ -17,6 +17,7 @@ macro_rules! named_enum {
 }
 named_enum!(
     super::sections::VideoTransport,
+    crate::gaze::kind::GlassesKind,
     super::sections::UserFrameChoice,
     super::sections::LogLevel,
     super::sections::SwitchKind,

@@ -69,9 +69,11 @@ pub fn read_config(root: &Table<'_, '_>, site: Site) -> Config {
     s.finish();
 
     let s = root.section("glasses");
+    s.field("kind", &mut c.glasses.kind);
     s.field("address", &mut c.glasses.address);
     s.field("video", &mut c.glasses.video);
     s.field("gaze_hz", &mut c.glasses.gaze_hz);
+    s.field("neon_port", &mut c.glasses.neon_port);
     s.finish();
 
     let s = root.section("camera");

@@ -235,7 +235,9 @@ fn gripper(c: &Config, k: &mut Checker<'_, '_>) {
 
 fn glasses(c: &Config, k: &mut Checker<'_, '_>) {
     k.host("glasses.address", &c.glasses.address);
-    if !GAZE_RATES_HZ.contains(&c.glasses.gaze_hz) {
+    if c.glasses.kind == crate::gaze::kind::GlassesKind::Neon {
+        neon_glasses(c, k);
+    } else if !GAZE_RATES_HZ.contains(&c.glasses.gaze_hz) {
         k.error(
             Problem::OutOfRange,
             "glasses.gaze_hz",
@@ -243,6 +245,18 @@ fn glasses(c: &Config, k: &mut Checker<'_, '_>) {
                 "{} Hz is not a Tobii Pro Glasses 2 rate (50 or 100)",
                 c.glasses.gaze_hz
             ),
+        );
+    }
+}
+
+/// The Neon streams gaze at 200 Hz whatever is asked; `gaze_hz` is the Tobii's setting.
+fn neon_glasses(c: &Config, k: &mut Checker<'_, '_>) {
+    if c.glasses.neon_port == 0 {
+        k.error(
+            Problem::OutOfRange,
+            "glasses.neon_port",
+            "0 is not a port (the Companion app's REST port, 8080 unless the app says otherwise)"
+                .to_string(),
         );
     }
 }

@@ -17,6 +17,7 @@ use super::vision_side::Unhandled;
 use crate::config::{Config, VideoTransport};
 use crate::contract::service_hook::{HookContext, ServiceHook};
 use crate::feedback::CueTx;
+use crate::gaze::kind::GlassesKind;
 use crate::gaze::tobii::{TobiiConfig, TobiiGlasses, VideoTransport as TobiiVideo};
 use crate::gaze::{GazeSource, LinkStatus, Next, Stream};
 use crate::interface::user::UserProfile;
@@ -113,13 +114,15 @@ fn run(
         users.activate(u).map_err(anyhow::Error::msg)?;
     }
     let tcfg = tobii_config(&ctx.config, &vc)?;
+    let kind = ctx.config.glasses.kind;
+    let ncfg = super::neon_source::neon_config(&ctx.config, &vc, tcfg.address);
     let mut vision = Vision::new(&vc, DetectorOptions::default())?;
     let requests = ctx.host.take_receiver();
     // Discrete actions may wait for an external switch after the look (Midas touch).
     let confirm = crate::confirm::Confirm::from_config(&ctx.config.confirm)?;
     let vh = ctx.vision.clone();
     let mut side = super::vision_side::VisionSide::new(confirm, cues);
-    let mut glasses: Option<TobiiGlasses> = None;
+    let mut glasses: Option<Box<dyn GazeSource>> = None;
     let mut warned = false;
     let mut drops = super::gaze_drops::DropReport::default();
     while !*ctx.shutdown.borrow() {
@@ -150,13 +153,19 @@ fn run(
             monotonic_now(),
         );
         let Some(g) = glasses.as_mut() else {
-            match TobiiGlasses::connect(&tcfg) {
-                Ok(g) => {
+            let connected = match kind {
+                GlassesKind::Tobii => TobiiGlasses::connect(&tcfg).map(|g| {
                     tracing::info!(
                         "glasses {}: live data requested (key {})",
                         tcfg.address,
                         g.key()
                     );
+                    Box::new(g) as Box<dyn GazeSource>
+                }),
+                GlassesKind::Neon => super::neon_source::connect(&ncfg),
+            };
+            match connected {
+                Ok(g) => {
                     glasses = Some(g);
                     warned = false;
                     drops.restart();

@@ -30,17 +30,23 @@ pub const GAZE_RATES_HZ: [u32; 2] = [50, 100];
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct GlassesConfig {
+    /// Tobii Pro Glasses 2 or Pupil Labs Neon.
+    pub kind: super::kind::GlassesKind,
     pub address: String,
     pub video: VideoTransport,
     pub gaze_hz: u32,
+    /// Neon only: the Companion app's REST port.
+    pub neon_port: u16,
 }
 
 impl Default for GlassesConfig {
     fn default() -> Self {
         GlassesConfig {
+            kind: super::kind::GlassesKind::Tobii,
             address: "192.168.71.50".into(),
             video: VideoTransport::Rtsp,
             gaze_hz: 50,
+            neon_port: super::neon::NEON_HTTP_PORT,
         }
     }
 }

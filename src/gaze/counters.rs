@@ -2,11 +2,14 @@
 
 use super::datagram::{DatagramCounters, Reject};
 use super::mpegts::TsCounters;
+use dgui_wire::rtp::RtpCounters;
 
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
 pub struct GazeCounters {
     pub datagrams: DatagramCounters,
     pub ts: TsCounters,
+    /// Neon RTP/RTCP/RTSP (zero for Tobii glasses).
+    pub rtp: RtpCounters,
     pub keepalives_data: u64,
     pub keepalives_video: u64,
     pub recv_errors: u64,
@@ -38,7 +41,7 @@ impl GazeCounters {
     /// outliers, bad TS packets). What `ctl status` shows and the vision hook logs.
     pub fn drops(&self) -> GazeDrops {
         GazeDrops {
-            malformed: self.datagrams.rejected_total(),
+            malformed: self.datagrams.rejected_total() + self.rtp.malformed(),
             foreign: self.foreign_datagrams,
             stale: self.gaze_stale,
             clock_outliers: self.clock_outliers,
@@ -68,8 +71,19 @@ impl GazeCounters {
             "gaze_released_without_frame": self.gaze_released_without_frame,
             "clock_resets": self.clock_resets, "sync_restarts": self.sync_restarts,
             "gaze_link_downs": self.gaze_link_downs, "video_link_downs": self.video_link_downs,
+            "rtp": rtp_json(&self.rtp),
         })
     }
+}
+
+fn rtp_json(r: &RtpCounters) -> serde_json::Value {
+    serde_json::json!({
+        "packets": r.rtp_packets, "bad": r.rtp_bad, "sender_reports": r.rtcp_sender_reports,
+        "rtcp_bad": r.rtcp_bad, "seq_gaps": r.seq_gaps, "gaze": r.gaze,
+        "gaze_not_worn": r.gaze_not_worn, "gaze_bad": r.gaze_bad, "unanchored": r.unanchored,
+        "nal_unsupported": r.nal_unsupported, "access_units": r.access_units,
+        "rtsp_bad": r.rtsp_bad,
+    })
 }
 
 /// The drop counts worth surfacing to an operator.

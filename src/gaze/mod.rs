@@ -32,6 +32,7 @@ pub mod kind;
 pub mod link;
 pub mod live_core;
 pub mod merge;
+pub mod neon;
 pub mod record;
 pub mod replay;
 pub mod rtsp_capture;
