@@ -58,6 +58,10 @@ pub struct Args {
     pub robot: IpAddr,
     #[arg(long, default_value = "127.0.0.121")]
     pub glasses: IpAddr,
+    /// Which simulated glasses at that address: tobii, or neon (Pupil Labs Neon: REST
+    /// :8080, RTSP :8086, gaze 200 Hz). Real clock only.
+    #[arg(long = "glasses-kind", value_enum, default_value = "tobii")]
+    pub glasses_kind: crate::gaze::kind::GlassesKind,
     /// Save a few scene frames with zones and gaze drawn into this directory.
     #[arg(long)]
     pub overlay: Option<PathBuf>,
@@ -137,6 +141,7 @@ impl Args {
             verbose: self.verbose && !self.json,
             progress_stderr: false,
             fault: self.fault,
+            glasses_kind: self.glasses_kind,
         }
     }
 }
@@ -152,6 +157,10 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
             run_session(&a.session(), super::wiring::production)?
         }
         Clock::Virtual => {
+            anyhow::ensure!(
+                a.glasses_kind == crate::gaze::kind::GlassesKind::Tobii,
+                "--glasses-kind neon needs --clock real (the virtual clock drives the Tobii datagram path)"
+            );
             let v = run_virtual(&a.session(), a.record.as_deref())?;
             print_stages(&v);
             v.result

@@ -8,6 +8,7 @@ pub mod config_gen;
 pub mod eye;
 pub mod keys;
 pub mod motion_model;
+pub mod neon_glasses;
 pub mod params;
 pub mod policy;
 pub mod report;

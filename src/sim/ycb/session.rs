@@ -44,6 +44,32 @@ macro_rules! say {
     };
 }
 
+/// The simulated glasses of a real-time session.
+enum Glasses {
+    Tobii(SimGlasses),
+    Neon(crate::sim::glasses::neon::NeonSim),
+}
+
+impl Glasses {
+    /// (gaze, video) reach the controller.
+    fn streaming(&self) -> (bool, bool) {
+        match self {
+            Glasses::Tobii(g) => {
+                let st = g.stats();
+                (st.data_peers > 0, st.video_peers > 0)
+            }
+            Glasses::Neon(g) => super::neon_glasses::streaming(g),
+        }
+    }
+
+    fn shutdown(self) {
+        match self {
+            Glasses::Tobii(g) => g.shutdown(),
+            Glasses::Neon(g) => g.shutdown(),
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct SessionOptions {
     pub seed: u64,
@@ -65,6 +91,8 @@ pub struct SessionOptions {
     pub progress_stderr: bool,
     /// A fault injected into the simulated world (virtual clock only).
     pub fault: Option<Fault>,
+    /// Which simulated glasses (real clock only; the virtual clock runs the Tobii path).
+    pub glasses_kind: crate::gaze::kind::GlassesKind,
 }
 
 /// Faults the virtual-clock session can inject, to reproduce a situation seen in the field
@@ -100,6 +128,7 @@ impl Default for SessionOptions {
             verbose: false,
             progress_stderr: false,
             fault: None,
+            glasses_kind: crate::gaze::kind::GlassesKind::Tobii,
         }
     }
 }
@@ -257,6 +286,9 @@ fn run_in(
         &cam,
         &config_gen::ycb_layout_text(),
     )?;
+    if o.glasses_kind == crate::gaze::kind::GlassesKind::Neon {
+        super::neon_glasses::configure(&generated.config)?;
+    }
     let loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
     let iface = Interface::load(&generated.layout)
@@ -307,19 +339,27 @@ fn run_in(
         noise: if o.user.noise_deg > 0.0 { 2.0 } else { 0.0 },
         seed: o.seed,
     })?;
-    let glasses = SimGlasses::spawn(
-        SimGlassesConfig {
-            listen: o.glasses,
-            video: SimVideo::Mpegts,
-            width: o.width as i32,
-            height: o.height as i32,
-            fps: o.fps,
-            ..SimGlassesConfig::default()
-        },
-        Box::new(camera),
-        Box::new(user),
-    )
-    .with_context(|| format!("simulated glasses on {}", o.glasses))?;
+    let glasses = match o.glasses_kind {
+        crate::gaze::kind::GlassesKind::Tobii => Glasses::Tobii(
+            SimGlasses::spawn(
+                SimGlassesConfig {
+                    listen: o.glasses,
+                    video: SimVideo::Mpegts,
+                    width: o.width as i32,
+                    height: o.height as i32,
+                    fps: o.fps,
+                    ..SimGlassesConfig::default()
+                },
+                Box::new(camera),
+                Box::new(user),
+            )
+            .with_context(|| format!("simulated glasses on {}", o.glasses))?,
+        ),
+        crate::gaze::kind::GlassesKind::Neon => Glasses::Neon(
+            super::neon_glasses::spawn(o, Box::new(camera), Box::new(user))
+                .with_context(|| format!("simulated Neon on {}", o.glasses))?,
+        ),
+    };
 
     let (engine, hooks) = wiring(Box::new(crate::exec::fci_link::FciFactory), None);
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(None);
@@ -346,7 +386,7 @@ fn run_in(
 fn watch_session(
     o: &SessionOptions,
     sim: &SimHandle,
-    glasses: &SimGlasses,
+    glasses: &Glasses,
     shared: &UserShared,
     ctl: &std::thread::JoinHandle<anyhow::Result<std::process::ExitCode>>,
 ) -> anyhow::Result<SessionResult> {
@@ -355,17 +395,15 @@ fn watch_session(
     let up_by = monotonic_now() + Duration::from_secs(40).into();
     loop {
         anyhow::ensure!(!ctl.is_finished(), "the controller stopped during start-up");
-        let st = glasses.stats();
+        let (gaze_up, video_up) = glasses.streaming();
         let w = sim.world();
-        if st.data_peers > 0 && st.video_peers > 0 && w.robot_client.is_some() {
+        if gaze_up && video_up && w.robot_client.is_some() {
             break;
         }
         anyhow::ensure!(
             monotonic_now() < up_by,
-            "the controller did not come up within 40 s (robot client {:?}, glasses peers {}/{})",
+            "the controller did not come up within 40 s (robot client {:?}, glasses gaze/video streaming {gaze_up}/{video_up})",
             w.robot_client,
-            st.data_peers,
-            st.video_peers
         );
         std::thread::sleep(Duration::from_millis(100));
     }

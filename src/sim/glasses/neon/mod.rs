@@ -201,6 +201,11 @@ impl NeonSim {
         self.rtsp_addr
     }
 
+    /// RTSP sessions playing (gaze, world).
+    pub fn viewers(&self) -> (usize, usize) {
+        (self.shared.gaze_subs.len(), self.shared.video_subs.len())
+    }
+
     /// Glasses on the head (`true`, the default) or taken off: every sample says so.
     pub fn set_worn(&self, worn: bool) {
         self.shared.worn.store(worn, Ordering::Relaxed);

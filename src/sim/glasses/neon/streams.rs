@@ -31,6 +31,10 @@ impl Fanout {
         subs.retain(|s| !matches!(s.try_send(item.clone()), Err(TrySendError::Disconnected(_))));
     }
 
+    pub fn len(&self) -> usize {
+        self.subs.lock().unwrap_or_else(|e| e.into_inner()).len()
+    }
+
     pub fn subscribe(&self, depth: usize) -> Receiver<Arc<Item>> {
         let (tx, rx) = mpsc::sync_channel(depth);
         self.subs.lock().unwrap_or_else(|e| e.into_inner()).push(tx);
