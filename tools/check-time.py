@@ -20,6 +20,7 @@ ALLOW = {
     "src/sim/glasses/lockstep.rs": "per-stage stopwatches of this process at ns resolution",
     "src/bench/core.rs": "times one executive tick of this process at ns resolution",
     "src/bench/gaze.rs": "parse/demux throughput of this process at ns resolution",
+    "src/bench/gaze_neon.rs": "RTP parse/depacketize throughput of this process at ns resolution",
     "src/bench/vision.rs": "render/detect wall time of this process beside its CPU time",
 }
 

@@ -32,6 +32,14 @@ pub struct Args {
     /// Seconds of live streaming to measure.
     #[arg(long, default_value_t = 10.0)]
     seconds: f64,
+    /// Loopback address for the simulated Neon (its REST :8080 and RTSP :8086).
+    #[arg(long, default_value = "127.0.0.90")]
+    neon_listen: IpAddr,
+    /// Neon scene size (the Neon's own is 1600x1200).
+    #[arg(long, default_value_t = 1600)]
+    neon_width: i32,
+    #[arg(long, default_value_t = 1200)]
+    neon_height: i32,
 }
 
 pub fn main(a: Args) -> anyhow::Result<ExitCode> {
@@ -39,6 +47,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     bench_demuxer()?;
     bench_decoder(a.width, a.height)?;
     bench_live(&a)?;
+    super::gaze_neon::run(a.neon_listen, a.neon_width, a.neon_height, a.seconds)?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -6,6 +6,7 @@ use clap::Subcommand;
 
 pub mod core;
 pub mod gaze;
+pub mod gaze_neon;
 pub mod robot_link;
 pub mod rt_loop;
 pub mod vision;

@@ -12,8 +12,8 @@ use crate::sim::glasses::{FrameProducer, GazeProducer};
 
 /// Mark the generated configuration's glasses as a Neon (the rest of `[glasses]` stands).
 pub fn configure(config: &Path) -> anyhow::Result<()> {
-    let src = std::fs::read_to_string(config)
-        .with_context(|| format!("reading {}", config.display()))?;
+    let src =
+        std::fs::read_to_string(config).with_context(|| format!("reading {}", config.display()))?;
     anyhow::ensure!(
         src.lines().filter(|l| l.trim() == "[glasses]").count() == 1,
         "the generated configuration has no single [glasses] table"
