@@ -35,6 +35,13 @@ pub enum Internal {
         stream: Stream,
         status: LinkStatus,
     },
+    /// A device time ↔ 90 kHz pair the device states on the video's own connection (the
+    /// Neon's RTCP sender reports). Kept without the arrival check: that arrival measures
+    /// the video connection's queueing, not the gaze clock the map follows.
+    SyncPair {
+        ts: u64,
+        pts: u64,
+    },
 }
 
 /// Clock mapping, PTS sync and merging for a live source, sans-IO.
@@ -115,6 +122,7 @@ impl LiveCore {
                 }
                 Datagram::Ignored(_) => {}
             },
+            Internal::SyncPair { ts, pts } => self.sync.add(ts, pts),
             Internal::Frame(f) => {
                 self.frames_decoded += 1;
                 match self.sync.device_time(f.pts) {

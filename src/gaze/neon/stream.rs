@@ -5,10 +5,12 @@
 //!
 //! What reaches the caller's thread is what the Tobii sockets send it: gaze as
 //! `Datagram::Gaze` on the device clock (the Neon's is Unix time, µs, from the stream's
-//! RTCP sender reports), each world sender report as a `Datagram::Sync` pair (device time
-//! ↔ 90 kHz RTP timestamp, the Tobii `pts` packet's meaning), and decoded frames by their
-//! RTP timestamp. So the clock map, the stale-sample drop, the frame sync and the merging
-//! are the very ones the Tobii samples go through.
+//! RTCP sender reports), each world sender report as a sync pair (device time ↔ 90 kHz
+//! RTP timestamp, the Tobii `pts` packet's meaning; `Internal::SyncPair`, which skips the
+//! arrival check: an SR queued behind video on its TCP connection arrives late without
+//! being wrong), and decoded frames by their RTP timestamp. So the clock map, the
+//! stale-sample drop, the frame sync and the merging are the ones the Tobii samples go
+//! through.
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
@@ -268,11 +270,11 @@ fn session(
                             let Some(ts) = clock.unix_us(ext) else {
                                 continue;
                             };
-                            let d = Datagram::Sync {
+                            let pair = Internal::SyncPair {
                                 ts,
                                 pts: ext & PTS_MASK,
                             };
-                            if tx.send(Internal::Datagram { d, rx }).is_err() {
+                            if tx.send(pair).is_err() {
                                 return Ok(());
                             }
                         }
