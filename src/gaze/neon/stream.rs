@@ -332,12 +332,17 @@ fn session(
                         }
                         Camera::World => {
                             let Some(dec) = decoder else { continue };
+                            // The gaze stream counts into the same fields: add what this
+                            // packet changed.
+                            let before = depack.counters;
                             depack.push(&pkt, &mut aus);
+                            let (a, b) = (&depack.counters, &before);
                             let mut cn = lock(counters);
-                            cn.rtp.rtp_packets = depack.counters.rtp_packets;
-                            cn.rtp.seq_gaps = depack.counters.seq_gaps;
-                            cn.rtp.nal_unsupported = depack.counters.nal_unsupported;
-                            cn.rtp.access_units = depack.counters.access_units;
+                            cn.rtp.rtp_packets += a.rtp_packets - b.rtp_packets;
+                            cn.rtp.rtp_bad += a.rtp_bad - b.rtp_bad;
+                            cn.rtp.seq_gaps += a.seq_gaps - b.seq_gaps;
+                            cn.rtp.nal_unsupported += a.nal_unsupported - b.nal_unsupported;
+                            cn.rtp.access_units += a.access_units - b.access_units;
                             for mut au in aus.drain(..) {
                                 if au.keyframe && !has_sps(&au.data) {
                                     au.data = with_params(&media.sprop, au.data);
