@@ -226,7 +226,8 @@ fn session(
     let mut depack = H264Depacketizer::new();
     let mut gate = DecodeGate::default();
     let mut aus = Vec::new();
-    let mut link = Link::new(monotonic_now(), KEEPALIVE, p.link_timeout);
+    let played = monotonic_now();
+    let mut link = Link::new(played, KEEPALIVE, p.link_timeout);
     // The first poll would send a keep-alive at once; PLAY just went out.
     let _ = link.poll(monotonic_now());
     let mut last_seq: Option<u16> = None;
@@ -243,6 +244,13 @@ fn session(
         }
         if lp.changed == Some(LinkStatus::Down) {
             bail!("silent for {} ms", p.link_timeout.as_micros() / 1000);
+        }
+        // Playing but nothing ever came: start over rather than wait forever.
+        if link.status() != LinkStatus::Up && now - played > p.link_timeout {
+            bail!(
+                "PLAY answered, but no RTP within {} ms",
+                p.link_timeout.as_micros() / 1000
+            );
         }
         c.read_some()?;
         loop {
