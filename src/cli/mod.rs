@@ -9,7 +9,9 @@ use clap::{Parser, Subcommand};
 
 pub mod check_config;
 pub mod ctl;
+pub mod export_csv;
 pub mod inspect;
+pub mod marker_args;
 pub mod print_layout;
 pub mod render_test_frame;
 pub mod replay;
@@ -18,6 +20,7 @@ pub mod sim;
 pub mod sim_glasses;
 pub mod sim_neon;
 pub mod sim_robot;
+pub mod tobii;
 pub mod wiring;
 
 #[derive(Parser, Debug)]
@@ -45,6 +48,8 @@ pub enum Command {
     SimRobot(sim_robot::Args),
     /// Simulated Tobii Pro Glasses 2 (gaze JSON + scene video).
     SimGlasses(sim_glasses::Args),
+    /// Tobii Pro Glasses 2 REST without the service: status, rate, calibrate.
+    Tobii(tobii::Args),
     /// The interface at true size for printing (PNG, SVG or PDF).
     PrintLayout(print_layout::Args),
     /// Detect markers and zones in an image (setup tool).
@@ -53,6 +58,8 @@ pub enum Command {
     RenderTestFrame(render_test_frame::Args),
     /// Run a recorded session log back through the executive.
     Replay(replay::Args),
+    /// A layout as the authors' button-map CSV (reads back without loss).
+    ExportCsv(export_csv::Args),
     /// Benchmarks: core | link | loop | vision | gaze | ycb.
     #[command(subcommand)]
     Bench(crate::bench::Bench),
@@ -100,10 +107,12 @@ fn dispatch(c: Command) -> anyhow::Result<ExitCode> {
         Command::Ctl(a) => ctl::main(a),
         Command::SimRobot(a) => sim_robot::main(a),
         Command::SimGlasses(a) => sim_glasses::main(a),
+        Command::Tobii(a) => tobii::main(a),
         Command::PrintLayout(a) => print_layout::main(a),
         Command::Inspect(a) => inspect::main(a),
         Command::RenderTestFrame(a) => render_test_frame::main(a),
         Command::Replay(a) => replay::main(a),
+        Command::ExportCsv(a) => export_csv::main(a),
         Command::Bench(b) => crate::bench::main(b, wiring::production),
     }
 }
@@ -116,10 +125,12 @@ fn command_name(c: &Command) -> &'static str {
         Command::Ctl(_) => "ctl",
         Command::SimRobot(_) => "sim-robot",
         Command::SimGlasses(_) => "sim-glasses",
+        Command::Tobii(_) => "tobii",
         Command::PrintLayout(_) => "print-layout",
         Command::Inspect(_) => "inspect",
         Command::RenderTestFrame(_) => "render-test-frame",
         Command::Replay(_) => "replay",
+        Command::ExportCsv(_) => "export-csv",
         Command::Bench(_) => "bench",
     }
 }
