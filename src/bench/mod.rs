@@ -8,6 +8,7 @@ pub mod core;
 pub mod event_storm;
 pub mod gaze;
 pub mod link_versions;
+pub mod gaze_neon;
 pub mod robot_link;
 pub mod rt_loop;
 pub mod vision;

@@ -20,6 +20,7 @@ pub mod run;
 pub mod sim;
 pub mod sim_arm;
 pub mod sim_glasses;
+pub mod sim_neon;
 pub mod sim_robot;
 pub mod tobii;
 pub mod wiring;

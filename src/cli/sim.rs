@@ -64,6 +64,10 @@ pub struct Args {
     /// Loopback address of the simulated glasses.
     #[arg(long, default_value = "127.0.0.121")]
     pub glasses: IpAddr,
+    /// Which simulated glasses at that address: tobii, or neon (Pupil Labs Neon: REST
+    /// :8080, RTSP :8086, gaze 200 Hz). Real clock only.
+    #[arg(long = "glasses-kind", value_enum, default_value = "tobii")]
+    pub glasses_kind: crate::gaze::kind::GlassesKind,
     /// Save a few scene frames with zones and gaze drawn into this directory.
     #[arg(long)]
     pub overlay: Option<PathBuf>,
@@ -156,6 +160,7 @@ impl Args {
             progress_stderr: false,
             fault: self.fault,
             mqtt: self.mqtt.clone(),
+            glasses_kind: self.glasses_kind,
             env_card: self.env_card,
         }
     }
@@ -178,6 +183,10 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
             anyhow::ensure!(
                 a.mqtt.is_none(),
                 "--mqtt needs --clock real (the lockstep session runs no service hooks)"
+            );
+            anyhow::ensure!(
+                a.glasses_kind == crate::gaze::kind::GlassesKind::Tobii,
+                "--glasses-kind neon needs --clock real (the virtual clock drives the Tobii datagram path)"
             );
             let v = run_virtual(&a.session(), a.record.as_deref())?;
             print_stages(&v);

@@ -18,6 +18,7 @@ use crate::config::{Config, VideoTransport};
 use crate::contract::service_hook::{HookContext, ServiceHook};
 use crate::events::dispatch::EventTx;
 use crate::feedback::CueTx;
+use crate::gaze::kind::GlassesKind;
 use crate::gaze::tobii::{TobiiConfig, TobiiGlasses, VideoTransport as TobiiVideo};
 use crate::gaze::{GazeSource, LinkStatus, Next, Stream};
 use crate::interface::user::UserProfile;
@@ -134,6 +135,8 @@ fn run(
         users.activate(u).map_err(anyhow::Error::msg)?;
     }
     let tcfg = tobii_config(&ctx.config, &vc)?;
+    let kind = ctx.config.glasses.kind;
+    let ncfg = super::neon_source::neon_config(&ctx.config, &vc, tcfg.address);
     let mut vision = Vision::new(&vc, DetectorOptions::default())?;
     let requests = ctx.host.take_receiver();
     // Discrete actions may wait for an external switch after the look (Midas touch).
@@ -144,7 +147,7 @@ fn run(
         let wants_confirm = ctx.config.events.outputs.iter().any(|o| o.confirm);
         side = side.with_events(tx, ctx.vision.events.clone(), wants_confirm);
     }
-    let mut glasses: Option<TobiiGlasses> = None;
+    let mut glasses: Option<Box<dyn GazeSource>> = None;
     let mut warned = false;
     let mut drops = super::gaze_drops::DropReport::default();
     while !*ctx.shutdown.borrow() {
@@ -175,13 +178,19 @@ fn run(
             monotonic_now(),
         );
         let Some(g) = glasses.as_mut() else {
-            match TobiiGlasses::connect(&tcfg) {
-                Ok(g) => {
+            let connected = match kind {
+                GlassesKind::Tobii => TobiiGlasses::connect(&tcfg).map(|g| {
                     tracing::info!(
                         "glasses {}: live data requested (key {})",
                         tcfg.address,
                         g.key()
                     );
+                    Box::new(g) as Box<dyn GazeSource>
+                }),
+                GlassesKind::Neon => super::neon_source::connect(&ncfg),
+            };
+            match connected {
+                Ok(g) => {
                     glasses = Some(g);
                     warned = false;
                     drops.restart();

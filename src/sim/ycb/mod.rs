@@ -9,6 +9,7 @@ pub mod env_card;
 pub mod eye;
 pub mod keys;
 pub mod motion_model;
+pub mod neon_glasses;
 pub mod params;
 pub mod policy;
 pub mod report;
