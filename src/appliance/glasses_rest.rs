@@ -21,6 +21,10 @@ use crate::gaze::tobii_rest::{TobiiRest, REST_PORT};
 pub const STATUS_POLL: Duration = Duration::from_secs(10);
 
 pub fn start(cfg: &Config) -> Option<Arc<RestMonitor>> {
+    // Neon glasses have their own REST status (read by their client); this API is Tobii's.
+    if cfg.glasses.kind != crate::gaze::kind::GlassesKind::Tobii {
+        return None;
+    }
     let ip = match (cfg.glasses.address.as_str(), 0).to_socket_addrs() {
         Ok(mut a) => a.next()?.ip(),
         Err(e) => {
