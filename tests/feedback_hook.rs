@@ -76,6 +76,7 @@ impl Service {
             vision: Arc::new(VisionHealth::new()),
             commands: Arc::new(cmd_tx),
             host: Arc::default(),
+            console: Arc::default(),
             shutdown,
         };
         let task = {

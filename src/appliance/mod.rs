@@ -1,6 +1,7 @@
 //! The service: validated configuration, systemd integration, supervisor, control socket.
 
 pub mod clock_wait;
+pub mod console;
 pub mod control;
 pub mod logging;
 pub mod notify;

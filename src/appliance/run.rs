@@ -124,6 +124,13 @@ pub fn run(
         anyhow::anyhow!("control socket {}: {e}", cfg.control.socket.display())
     })?;
     tracing::info!("control socket {}", control.path().display());
+    let web = super::console::ConsoleServer::bind(&cfg.web).map_err(|e| {
+        say(&notify::status_assignment(&format!("failed: {e:#}")));
+        e
+    })?;
+    let console_feed = Arc::new(crate::contract::console_feed::ConsoleFeed::new(
+        cfg.web.max_fps,
+    ));
     say(&notify::status_assignment("starting the RT loop"));
 
     let health = Arc::new(Health::new());
@@ -170,6 +177,7 @@ pub fn run(
             debug,
             clock: opts.clock.clone(),
         };
+        let web_state = state.clone();
         let mut tasks = vec![(
             "control",
             tokio::spawn({
@@ -186,8 +194,20 @@ pub fn run(
             vision: vision.clone(),
             commands: commands.clone(),
             host,
+            console: console_feed.clone(),
             shutdown: sd_rx.clone(),
         };
+        if let Some(web) = web {
+            let parts = super::console::ConsoleParts {
+                feed: console_feed.clone(),
+                gripper_enabled: cfg.gripper.enabled,
+            };
+            let sd = sd_rx.clone();
+            tasks.push((
+                "web console",
+                tokio::spawn(super::console::serve(web, web_state, parts, sd)),
+            ));
+        }
         let Hooks {
             vision: vision_hook,
             gripper,

@@ -72,6 +72,24 @@ pub struct Args {
     /// `press-into-table:N:MM` for another depth).
     #[arg(long, value_parser = parse_fault)]
     pub fault: Option<Fault>,
+    /// Real clock only: watch the session in a browser, the caregiver console served at
+    /// this loopback address (e.g. 127.0.0.1:8090).
+    #[arg(long, value_parser = parse_web)]
+    pub web: Option<std::net::SocketAddr>,
+}
+
+fn parse_web(s: &str) -> Result<std::net::SocketAddr, String> {
+    let a: std::net::SocketAddr = s
+        .parse()
+        .map_err(|e| format!("{s:?} is not IP:PORT ({e})"))?;
+    if !a.ip().is_loopback() {
+        return Err(format!(
+            "{} is not loopback: the simulated session serves its console without a token, \
+             so only on this machine (127.0.0.0/8 or ::1)",
+            a.ip()
+        ));
+    }
+    Ok(a)
 }
 
 fn parse_fault(s: &str) -> Result<Fault, String> {
@@ -137,12 +155,17 @@ impl Args {
             verbose: self.verbose && !self.json,
             progress_stderr: false,
             fault: self.fault,
+            web: self.web,
         }
     }
 }
 
 /// Warnings from the controller go to stderr; `RUST_LOG` shows more.
 pub fn main(a: Args) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        a.web.is_none() || a.clock == Clock::Real,
+        "--web needs --clock real (the virtual clock runs faster than a browser)"
+    );
     let r = match a.clock {
         Clock::Real => {
             anyhow::ensure!(

@@ -11,6 +11,7 @@ pub mod sections;
 pub mod summary;
 pub mod unix_group;
 pub mod validate;
+pub mod web;
 
 use std::path::{Path, PathBuf};
 
@@ -112,4 +113,5 @@ fn resolve_paths(c: &mut Config, base: &Path) {
     if let Some(p) = &c.feedback.lights.command {
         c.feedback.lights.command = Some(resolve(base, p));
     }
+    web::resolve_paths(&mut c.web, base);
 }

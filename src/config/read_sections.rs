@@ -176,5 +176,7 @@ pub fn read_config(root: &Table<'_, '_>, site: Site) -> Config {
     l.finish();
     s.finish();
 
+    super::web::read(root, &mut c.web);
+
     c
 }

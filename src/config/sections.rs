@@ -31,6 +31,7 @@ pub struct Config {
     pub users: UsersConfig,
     pub confirm: ConfirmConfig,
     pub feedback: FeedbackConfig,
+    pub web: super::web::WebConfig,
 }
 
 /// Relative paths are resolved against the directory holding the config file.

@@ -113,6 +113,7 @@ pub fn check(c: &Config, k: &mut Checker<'_, '_>) {
     control(c, k);
     confirm(c, k);
     feedback(c, k);
+    super::web::check(&c.web, k);
 }
 
 fn robot(c: &Config, k: &mut Checker<'_, '_>) {

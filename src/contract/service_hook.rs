@@ -22,6 +22,8 @@ pub struct HookContext {
     pub commands: Arc<dyn CommandSink>,
     /// Control-socket requests for the vision side (user switch, macros).
     pub host: Arc<super::host_requests::HostRequests>,
+    /// Scene frames and events for the web console (idle unless a browser watches).
+    pub console: Arc<super::console_feed::ConsoleFeed>,
     /// Turns true when the service is stopping; finish within the shutdown budget.
     pub shutdown: watch::Receiver<bool>,
 }

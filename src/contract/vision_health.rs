@@ -22,6 +22,11 @@ pub struct VisionHealth {
     pub gaze_foreign: AtomicU64,
     pub gaze_stale: AtomicU64,
     pub gaze_clock_outliers: AtomicU64,
+    /// Scene frames processed and gaze samples taken (the console turns them into rates).
+    pub frames: AtomicU64,
+    pub gaze_samples: AtomicU64,
+    /// Capture to end of detection of the latest frame, µs (`ctl status`: vision latency).
+    pub latency_us: AtomicU64,
 }
 
 impl VisionHealth {
@@ -50,6 +55,11 @@ impl VisionHealth {
         self.gaze_stale.store(d.stale, Ordering::Relaxed);
         self.gaze_clock_outliers
             .store(d.clock_outliers, Ordering::Relaxed);
+    }
+    pub fn frame_done(&self, latency: dgui_rt::time::Duration) {
+        self.frames.fetch_add(1, Ordering::Relaxed);
+        self.latency_us
+            .store(latency.as_micros(), Ordering::Relaxed);
     }
     pub fn set_markers_in_view(&self, n: u32) {
         self.markers_in_view.store(n, Ordering::Release);

@@ -1,6 +1,7 @@
 //! Host side of the real-time executive: the RT engine for `dgui run`, the configuration
 //! mapping, session logs, and replay.
 
+pub mod console_tap;
 pub mod engine;
 pub mod fci_link;
 pub mod feedback_hook;

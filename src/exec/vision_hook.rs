@@ -18,7 +18,7 @@ use crate::config::{Config, VideoTransport};
 use crate::contract::service_hook::{HookContext, ServiceHook};
 use crate::feedback::CueTx;
 use crate::gaze::tobii::{TobiiConfig, TobiiGlasses, VideoTransport as TobiiVideo};
-use crate::gaze::{GazeSource, LinkStatus, Next, Stream};
+use crate::gaze::{GazeEvent, GazeSource, LinkStatus, Next, Stream};
 use crate::interface::user::UserProfile;
 use crate::interface::{Profile, VisionConfig};
 use crate::vision::detect::DetectorOptions;
@@ -119,6 +119,8 @@ fn run(
     let confirm = crate::confirm::Confirm::from_config(&ctx.config.confirm)?;
     let vh = ctx.vision.clone();
     let mut side = super::vision_side::VisionSide::new(confirm, cues);
+    side.console = super::console_tap::ConsoleTap::new(Some(ctx.console.clone()));
+    ctx.console.set_user(users.name());
     let mut glasses: Option<TobiiGlasses> = None;
     let mut warned = false;
     let mut drops = super::gaze_drops::DropReport::default();
@@ -132,6 +134,7 @@ fn run(
                         .map_err(|e| format!("{e:#}"))?;
                     vision = nv;
                     vc = nvc;
+                    ctx.console.set_user(&u.name);
                     Ok(())
                 };
                 let answer = users.handle(r, &ctx.health, ctx.commands.as_ref(), &mut switch);
@@ -187,9 +190,20 @@ fn run(
         }
         match g.next_event(Duration::from_millis(100)) {
             Next::Event(e) => {
-                let Some(Unhandled::Link { stream, status }) =
-                    side.on_event(e, &mut vision, &mut users, &mut intents, &vh)
-                else {
+                let frame_t = match &e {
+                    GazeEvent::Frame { t, .. } => Some(*t),
+                    GazeEvent::Gaze(_) => {
+                        vh.gaze_samples
+                            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        None
+                    }
+                    GazeEvent::Link { .. } => None,
+                };
+                let unhandled = side.on_event(e, &mut vision, &mut users, &mut intents, &vh);
+                if let Some(t) = frame_t {
+                    vh.frame_done(monotonic_now().saturating_since(t));
+                }
+                let Some(Unhandled::Link { stream, status }) = unhandled else {
                     continue;
                 };
                 let up = status == LinkStatus::Up;

@@ -37,6 +37,8 @@ pub struct VisionSide {
     /// they tell a stalled loop from a flood of input.
     heartbeat: u64,
     heartbeat_at_report: u64,
+    /// The web console's view of frames, gaze and activations (inert without a feed).
+    pub console: super::console_tap::ConsoleTap,
 }
 
 impl VisionSide {
@@ -49,6 +51,7 @@ impl VisionSide {
             dropped_reported: 0,
             heartbeat: 0,
             heartbeat_at_report: 0,
+            console: Default::default(),
         }
     }
 
@@ -90,7 +93,10 @@ impl VisionSide {
     ) -> Option<Unhandled> {
         match e {
             GazeEvent::Frame { t, image, .. } => match vision.on_image(t, &image) {
-                Ok(d) => vh.set_markers_in_view(d.markers.len() as u32),
+                Ok(d) => {
+                    vh.set_markers_in_view(d.markers.len() as u32);
+                    self.console.on_frame(vision, t, image);
+                }
                 Err(e) => tracing::warn!("vision: frame dropped: {e:#}"),
             },
             GazeEvent::Gaze(s) => {
@@ -124,6 +130,7 @@ impl VisionSide {
         gp: Option<[f64; 2]>,
     ) -> Intent {
         let out = vision.on_gaze(t, gp);
+        self.console.on_gaze(gp, &out.buttons);
         self.seq = self.seq.wrapping_add(1);
         let mut i = out.intent;
         let chosen = i.action;
@@ -141,6 +148,7 @@ impl VisionSide {
         }
         // Off the RT thread, never blocking: a full cue queue drops and counts.
         if chosen != Action::None {
+            self.console.on_action(vision, out.hit, chosen, t);
             if let Some(b) = out.hit {
                 let _ = cues.send(Cue::Activation {
                     button: b,

@@ -65,6 +65,8 @@ pub struct SessionOptions {
     pub progress_stderr: bool,
     /// A fault injected into the simulated world (virtual clock only).
     pub fault: Option<Fault>,
+    /// Serve the caregiver web console here (loopback, no token) while the session runs.
+    pub web: Option<std::net::SocketAddr>,
 }
 
 /// Faults the virtual-clock session can inject, to reproduce a situation seen in the field
@@ -98,6 +100,7 @@ impl Default for SessionOptions {
             overlay: None,
             progress: true,
             verbose: false,
+            web: None,
             progress_stderr: false,
             fault: None,
         }
@@ -257,8 +260,11 @@ fn run_in(
         &cam,
         &config_gen::ycb_layout_text(),
     )?;
-    let loaded = config::load(&generated.config)
+    let mut loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
+    if let Some(a) = o.web {
+        loaded.config.web = crate::config::web::WebConfig::open_on(a);
+    }
     let iface = Interface::load(&generated.layout)
         .map_err(|e| anyhow::anyhow!("{}", e.into_messages().join("\n")))?;
     // The user was trained on the same dwell profile the controller runs with.
