@@ -65,12 +65,13 @@ pub fn render(f: &SceneFrame) -> Result<Vec<u8>> {
     }
     for z in &f.zones {
         let pts: Vector<Point> = z.polygon.iter().map(|p| pt(*p, s)).collect();
+        // Saturated colours: the printed sheets are white.
         let colour = if z.active {
-            bgr(40.0, 220.0, 60.0)
+            bgr(0.0, 190.0, 40.0)
         } else if z.looked {
-            bgr(255.0, 210.0, 0.0)
+            bgr(255.0, 140.0, 0.0)
         } else {
-            bgr(230.0, 230.0, 230.0)
+            bgr(40.0, 90.0, 255.0)
         };
         imgproc::polylines(&mut img, &pts, true, colour, 2, line, 0)?;
         // The activation as a bar along the zone's top edge: its fill is a_b.
@@ -82,19 +83,22 @@ pub fn render(f: &SceneFrame) -> Result<Vec<u8>> {
         }
         let cx = z.polygon.iter().map(|p| p[0]).sum::<f64>() / 4.0;
         let cy = z.polygon.iter().map(|p| p[1]).sum::<f64>() / 4.0;
+        let at = pt([cx, cy], s) + Point::new(-20, 28);
         imgproc::put_text(
             &mut img,
             &z.name,
-            pt([cx, cy], s),
+            at,
             font,
             0.45,
-            colour,
-            1,
+            bgr(0.0, 0.0, 0.0),
+            3,
             line,
             false,
         )?;
+        imgproc::put_text(&mut img, &z.name, at, font, 0.45, colour, 1, line, false)?;
     }
     if let Some(g) = f.gaze {
+        imgproc::circle(&mut img, pt(g, s), 13, bgr(0.0, 0.0, 0.0), 5, line, 0)?;
         imgproc::circle(&mut img, pt(g, s), 12, bgr(255.0, 40.0, 40.0), 3, line, 0)?;
         imgproc::circle(&mut img, pt(g, s), 2, bgr(255.0, 40.0, 40.0), -1, line, 0)?;
     }

@@ -101,7 +101,7 @@ function render(p) {
   const now = Date.now();
   for (const e of p.events.slice(0, 15)) {
     const li = document.createElement("li");
-    li.className = e.kind;
+    li.className = "ev-" + e.kind;
     const at = new Date(now - (p.now_us - e.t_us) / 1000);
     li.textContent = at.toLocaleTimeString() + "  " + e.text;
     ol.appendChild(li);
