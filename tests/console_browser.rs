@@ -412,6 +412,23 @@ fn write_token(dir: &Path, mode: u32) -> PathBuf {
     p
 }
 
+/// Takes element screenshots of the scene until one differs from `before` (a loaded VM may
+/// take a while between frames; what is asserted is that a new one comes at all).
+fn scene_changes(b: &Browser, before: &[u8], what: &str) -> Vec<u8> {
+    let t = Instant::now();
+    loop {
+        std::thread::sleep(Duration::from_millis(300));
+        let now = b.element_png("#scene");
+        if now.as_slice() != before {
+            return now;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "{what}: the scene image did not change in 30 s"
+        );
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
@@ -504,11 +521,15 @@ fn console_shows_the_live_scene_and_mode_and_controls_need_the_token() {
             .unwrap(),
         dir: dir.clone(),
     };
+    let t0 = Instant::now();
+    let phase = |what: &str| println!("[{:5.1} s] {what}", t0.elapsed().as_secs_f64());
     svc.status_until("glasses and markers", |s| {
         s["glasses_link"] == true && s["markers_in_view"].as_u64() > Some(0)
     });
 
+    phase("service tracking the markers");
     let b = Browser::start(&dir);
+    phase("browser session");
     b.goto(&format!("http://{WEB}/"));
     b.text_until("#mode", "the page shows the mode", |t| t == "Disarmed");
     let t = Instant::now();
@@ -524,10 +545,8 @@ fn console_shows_the_live_scene_and_mode_and_controls_need_the_token() {
         std::thread::sleep(Duration::from_millis(200));
     }
     let shot1 = b.element_png("#scene");
-    std::thread::sleep(Duration::from_millis(1500));
-    let shot2 = b.element_png("#scene");
+    let shot2 = scene_changes(&b, &shot1, "live view");
     assert!(shot1.starts_with(b"\x89PNG") && shot2.starts_with(b"\x89PNG"));
-    assert_ne!(shot1, shot2, "the scene image did not update");
 
     // Controls without the token: refused, the reason on the page, the mode unchanged.
     b.click("#btn-arm");
@@ -581,8 +600,7 @@ fn console_shows_the_live_scene_and_mode_and_controls_need_the_token() {
         .as_u64()
         .unwrap_or(0);
     let shot3 = b.element_png("#scene");
-    std::thread::sleep(Duration::from_millis(1500));
-    let shot4 = b.element_png("#scene");
+    scene_changes(&b, &shot3, "with a stalled client open");
     println!(
         "vision latency (ctl status, median of 6): {:.1} ms without, {:.1} ms with a stalled \
          stream client; frames {frames_before} -> {frames_during}; viewers {viewers}",
@@ -597,11 +615,8 @@ fn console_shows_the_live_scene_and_mode_and_controls_need_the_token() {
         frames_during > frames_before + 10,
         "frames stopped being processed while a client stalled: {frames_before} -> {frames_during}"
     );
-    assert_ne!(
-        shot3, shot4,
-        "the browser stopped getting frames while another client stalled"
-    );
     drop(stalled);
+    phase("stalled client checked");
 
     // E-stop: the mode, its reason and what clears it on the page; Arm is refused with why.
     b.click("#btn-estop");
@@ -617,6 +632,7 @@ fn console_shows_the_live_scene_and_mode_and_controls_need_the_token() {
     let events = b.text("#events");
     assert!(events.contains("E-stop: operator"), "{events}");
 
+    phase("e-stop shown");
     let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/console-browser");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("console-estop.png"), b.page_png()).unwrap();

@@ -83,7 +83,10 @@ pub fn render(f: &SceneFrame) -> Result<Vec<u8>> {
         }
         let cx = z.polygon.iter().map(|p| p[0]).sum::<f64>() / 4.0;
         let cy = z.polygon.iter().map(|p| p[1]).sum::<f64>() / 4.0;
-        let at = pt([cx, cy], s) + Point::new(-20, 28);
+        // Centred under the zone's centre, clear of the printed symbol.
+        let mut base = 0;
+        let size = imgproc::get_text_size(&z.name, font, 0.45, 1, &mut base)?;
+        let at = pt([cx, cy], s) + Point::new(-size.width / 2, size.height + 14);
         imgproc::put_text(
             &mut img,
             &z.name,

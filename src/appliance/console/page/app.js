@@ -92,7 +92,7 @@ function render(p) {
   cell("h-robot", yes(s.robot_link) + (s.robot_link ? ", " + s.lost_cycles + " lost cycles, success rate " + s.success_rate.toFixed(3) : ""), s.robot_link);
   const g = s.gaze_drops;
   cell("h-glasses", yes(s.glasses_link) + ", gaze " + p.gaze_hz.toFixed(0) + " Hz, video " + p.video_fps.toFixed(1) + " fps, dropped " +
-    (g.malformed + g.foreign + g.stale + g.clock_outliers) + " (malformed " + g.malformed + ", foreign " + g.foreign + ", stale " + g.stale + ")", s.glasses_link);
+    (g.malformed + g.foreign + g.stale + g.clock_outliers) + " (malformed " + g.malformed + ", foreign " + g.foreign + ", stale " + g.stale + ", clock outliers " + g.clock_outliers + ")", s.glasses_link);
   cell("h-vision", s.vision + ", " + s.markers_in_view + " markers in view, latency " + s.vision_latency_ms.toFixed(1) + " ms", s.vision !== "running" || s.markers_in_view > 0);
   const gd = s.gripper_drops;
   cell("h-gripper", p.gripper_enabled ? "enabled; requests dropped " + (gd.stale + gd.mode_changed) + ", stops sent " + gd.stops : "not configured", true);
