@@ -149,3 +149,54 @@ pub fn encode_loop(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contract::console_feed::ZoneView;
+    use dgui_rt::time::Instant;
+
+    #[test]
+    fn a_full_hd_frame_is_drawn_scaled_to_a_browser_and_encoded_as_jpeg() {
+        let image =
+            Mat::new_rows_cols_with_default(1080, 1920, opencv::core::CV_8UC3, Scalar::all(128.0))
+                .unwrap();
+        let f = SceneFrame {
+            t: Instant::from_millis(1500),
+            image,
+            markers: vec![(
+                3,
+                [
+                    [100.0, 100.0],
+                    [200.0, 100.0],
+                    [200.0, 200.0],
+                    [100.0, 200.0],
+                ],
+            )],
+            zones: vec![ZoneView {
+                name: "up".into(),
+                polygon: [
+                    [400.0, 400.0],
+                    [600.0, 400.0],
+                    [600.0, 600.0],
+                    [400.0, 600.0],
+                ],
+                activation: 0.5,
+                active: false,
+                looked: true,
+            }],
+            gaze: Some([500.0, 500.0]),
+        };
+        let jpeg = render(&f).unwrap();
+        assert_eq!(&jpeg[..2], &[0xff, 0xd8]);
+        let back = opencv::imgcodecs::imdecode(
+            &Vector::from_slice(&jpeg),
+            opencv::imgcodecs::IMREAD_COLOR,
+        )
+        .unwrap();
+        assert_eq!((back.cols(), back.rows()), (MAX_WIDTH, 540));
+        // The gaze ring (red) is drawn where the gaze is, scaled by one half.
+        let px = back.at_2d::<opencv::core::Vec3b>(250, 250 + 12).unwrap();
+        assert!(px[2] > 150 && px[1] < 120, "{px:?}");
+    }
+}
