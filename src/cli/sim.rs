@@ -191,3 +191,15 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         ExitCode::from(1)
     })
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn sim_web_serves_only_on_loopback() {
+        assert!(super::parse_web("127.0.0.1:8090").is_ok());
+        assert!(super::parse_web("[::1]:8090").is_ok());
+        let e = super::parse_web("0.0.0.0:8090").unwrap_err();
+        assert!(e.contains("not loopback"), "{e}");
+        assert!(super::parse_web("localhost").is_err());
+    }
+}

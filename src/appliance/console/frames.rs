@@ -39,7 +39,7 @@ pub fn render(f: &SceneFrame) -> Result<Vec<u8>> {
     let mut img = Mat::default();
     if s < 1.0 {
         let size = Size::new(MAX_WIDTH, (f64::from(h) * s).round() as i32);
-        imgproc::resize(&f.image, &mut img, size, 0.0, 0.0, imgproc::INTER_AREA)?;
+        imgproc::resize(&f.image, &mut img, size, 0.0, 0.0, imgproc::INTER_LINEAR)?;
     } else {
         img = f.image.try_clone()?;
     }

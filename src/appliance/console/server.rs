@@ -43,6 +43,10 @@ pub const CONSOLE_COMMANDS: [&str; 14] = [
     "calibrate",
 ];
 
+/// Scene streams served at once: each holds a connection and a task, so a flood of
+/// clients that never read is turned away instead of piling up.
+pub const MAX_STREAMS: u32 = 8;
+
 #[derive(Clone)]
 struct App {
     ctl: ControlState,
@@ -186,6 +190,12 @@ impl Drop for Viewer {
 async fn stream(State(app): State<App>, h: HeaderMap) -> Response {
     if let Err(r) = app.gate.may_view(&h) {
         return refused(r.status, &r.reason);
+    }
+    if app.feed.viewers() >= MAX_STREAMS {
+        return refused(
+            503,
+            &format!("{MAX_STREAMS} scene streams are open already; close one"),
+        );
     }
     app.feed.viewer_joined();
     let viewer = Viewer(app.feed.clone());
