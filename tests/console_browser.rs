@@ -429,6 +429,33 @@ fn scene_changes(b: &Browser, before: &[u8], what: &str) -> Vec<u8> {
     }
 }
 
+/// Reads the scene stream until `n` frames have arrived (the first may be the one already
+/// encoded); fails if they do not come within a minute. Returns how many arrived.
+fn frames_to_a_reader(addr: &str, n: usize) -> usize {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
+    s.write_all(format!("GET /stream.mjpg HTTP/1.1\r\nHost: {addr}\r\n\r\n").as_bytes())
+        .unwrap();
+    let t = Instant::now();
+    let (mut seen, mut tail) = (0, Vec::new());
+    let mut buf = vec![0u8; 1 << 20];
+    while seen < n {
+        assert!(
+            t.elapsed() < Duration::from_secs(60),
+            "a reading client got {seen} of {n} frames in 60 s"
+        );
+        if let Ok(k) = s.read(&mut buf) {
+            tail.extend_from_slice(&buf[..k]);
+            seen += tail.windows(7).filter(|w| w == b"--frame").count();
+            // Keep only what could hold the start of a boundary split across reads.
+            let keep = tail.len().saturating_sub(6);
+            tail.drain(..keep);
+        }
+    }
+    seen
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
@@ -599,11 +626,12 @@ fn console_shows_the_live_scene_and_mode_and_controls_need_the_token() {
     let viewers = json_of(&http(WEB, "GET", "/api/status", &[], ""))["viewers"]
         .as_u64()
         .unwrap_or(0);
-    let shot3 = b.element_png("#scene");
-    scene_changes(&b, &shot3, "with a stalled client open");
+    // Another client that reads keeps getting new frames meanwhile.
+    let parts = frames_to_a_reader(WEB, 3);
     println!(
         "vision latency (ctl status, median of 6): {:.1} ms without, {:.1} ms with a stalled \
-         stream client; frames {frames_before} -> {frames_during}; viewers {viewers}",
+         stream client; frames {frames_before} -> {frames_during}; viewers {viewers}; a \
+         reading client got {parts} frames meanwhile",
         median(before),
         median(during)
     );
