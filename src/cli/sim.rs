@@ -90,6 +90,24 @@ pub struct Args {
     /// presses once before the task (the summary shows the press).
     #[arg(long)]
     pub env_card: bool,
+    /// Real clock only: watch the session in a browser, the caregiver console served at
+    /// this loopback address (e.g. 127.0.0.1:8090).
+    #[arg(long, value_parser = parse_web)]
+    pub web: Option<std::net::SocketAddr>,
+}
+
+fn parse_web(s: &str) -> Result<std::net::SocketAddr, String> {
+    let a: std::net::SocketAddr = s
+        .parse()
+        .map_err(|e| format!("{s:?} is not IP:PORT ({e})"))?;
+    if !a.ip().is_loopback() {
+        return Err(format!(
+            "{} is not loopback: the simulated session serves its console without a token, \
+             so only on this machine (127.0.0.0/8 or ::1)",
+            a.ip()
+        ));
+    }
+    Ok(a)
 }
 
 fn parse_fault(s: &str) -> Result<Fault, String> {
@@ -162,12 +180,17 @@ impl Args {
             mqtt: self.mqtt.clone(),
             glasses_kind: self.glasses_kind,
             env_card: self.env_card,
+            web: self.web,
         }
     }
 }
 
 /// Warnings from the controller go to stderr; `RUST_LOG` shows more.
 pub fn main(a: Args) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        a.web.is_none() || a.clock == Clock::Real,
+        "--web needs --clock real (the virtual clock runs faster than a browser)"
+    );
     let r = match a.clock {
         Clock::Real => {
             anyhow::ensure!(
@@ -204,4 +227,16 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::from(1)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn sim_web_serves_only_on_loopback() {
+        assert!(super::parse_web("127.0.0.1:8090").is_ok());
+        assert!(super::parse_web("[::1]:8090").is_ok());
+        let e = super::parse_web("0.0.0.0:8090").unwrap_err();
+        assert!(e.contains("not loopback"), "{e}");
+        assert!(super::parse_web("localhost").is_err());
+    }
 }

@@ -13,6 +13,7 @@ pub mod summary;
 pub mod unix_group;
 pub mod validate;
 mod validate_arm;
+pub mod web;
 
 use std::path::{Path, PathBuf};
 
@@ -115,4 +116,5 @@ fn resolve_paths(c: &mut Config, base: &Path) {
         c.feedback.lights.command = Some(resolve(base, p));
     }
     events::resolve_paths(&mut c.events, base);
+    web::resolve_paths(&mut c.web, base);
 }

@@ -180,6 +180,7 @@ pub fn read_config(root: &Table<'_, '_>, site: Site) -> Config {
     s.finish();
 
     super::events::read(root, &mut c.events);
+    super::web::read(root, &mut c.web);
 
     c
 }

@@ -33,6 +33,7 @@ pub struct Config {
     pub confirm: ConfirmConfig,
     pub feedback: FeedbackConfig,
     pub events: EventsConfig,
+    pub web: super::web::WebConfig,
 }
 
 /// Relative paths are resolved against the directory holding the config file.

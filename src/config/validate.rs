@@ -114,6 +114,7 @@ pub fn check(c: &Config, k: &mut Checker<'_, '_>) {
     confirm(c, k);
     feedback(c, k);
     super::events::check(c, k);
+    super::web::check(&c.web, k);
 }
 
 fn robot(c: &Config, k: &mut Checker<'_, '_>) {

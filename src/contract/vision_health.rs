@@ -24,6 +24,11 @@ pub struct VisionHealth {
     pub gaze_clock_outliers: AtomicU64,
     /// The environment buttons' outputs (MQTT broker reachable, drops), for `ctl status`.
     pub events: std::sync::Arc<crate::events::counters::EventCounters>,
+    /// Scene frames processed and gaze samples taken (the console turns them into rates).
+    pub frames: AtomicU64,
+    pub gaze_samples: AtomicU64,
+    /// Capture to end of detection of the latest frame, µs (`ctl status`: vision latency).
+    pub latency_us: AtomicU64,
 }
 
 impl VisionHealth {
@@ -52,6 +57,11 @@ impl VisionHealth {
         self.gaze_stale.store(d.stale, Ordering::Relaxed);
         self.gaze_clock_outliers
             .store(d.clock_outliers, Ordering::Relaxed);
+    }
+    pub fn frame_done(&self, latency: dgui_rt::time::Duration) {
+        self.frames.fetch_add(1, Ordering::Relaxed);
+        self.latency_us
+            .store(latency.as_micros(), Ordering::Relaxed);
     }
     pub fn set_markers_in_view(&self, n: u32) {
         self.markers_in_view.store(n, Ordering::Release);

@@ -20,7 +20,7 @@ use crate::events::dispatch::EventTx;
 use crate::feedback::CueTx;
 use crate::gaze::kind::GlassesKind;
 use crate::gaze::tobii::{TobiiConfig, TobiiGlasses, VideoTransport as TobiiVideo};
-use crate::gaze::{GazeSource, LinkStatus, Next, Stream};
+use crate::gaze::{GazeEvent, GazeSource, LinkStatus, Next, Stream};
 use crate::interface::user::UserProfile;
 use crate::interface::{Profile, VisionConfig};
 use crate::vision::detect::DetectorOptions;
@@ -147,6 +147,8 @@ fn run(
         let wants_confirm = ctx.config.events.outputs.iter().any(|o| o.confirm);
         side = side.with_events(tx, ctx.vision.events.clone(), wants_confirm);
     }
+    side.console = super::console_tap::ConsoleTap::new(Some(ctx.console.clone()));
+    ctx.console.set_user(users.name());
     let mut glasses: Option<Box<dyn GazeSource>> = None;
     let mut warned = false;
     let mut drops = super::gaze_drops::DropReport::default();
@@ -160,6 +162,7 @@ fn run(
                         .map_err(|e| format!("{e:#}"))?;
                     vision = nv;
                     vc = nvc;
+                    ctx.console.set_user(&u.name);
                     Ok(())
                 };
                 let answer = users.handle(r, &ctx.health, ctx.commands.as_ref(), &mut switch);
@@ -221,9 +224,20 @@ fn run(
         }
         match g.next_event(Duration::from_millis(100)) {
             Next::Event(e) => {
-                let Some(Unhandled::Link { stream, status }) =
-                    side.on_event(e, &mut vision, &mut users, &mut intents, &vh)
-                else {
+                let frame_t = match &e {
+                    GazeEvent::Frame { t, .. } => Some(*t),
+                    GazeEvent::Gaze(_) => {
+                        vh.gaze_samples
+                            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        None
+                    }
+                    GazeEvent::Link { .. } => None,
+                };
+                let unhandled = side.on_event(e, &mut vision, &mut users, &mut intents, &vh);
+                if let Some(t) = frame_t {
+                    vh.frame_done(monotonic_now().saturating_since(t));
+                }
+                let Some(Unhandled::Link { stream, status }) = unhandled else {
                     continue;
                 };
                 let up = status == LinkStatus::Up;

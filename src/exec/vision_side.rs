@@ -42,6 +42,8 @@ pub struct VisionSide {
     heartbeat_at_report: u64,
     /// Environment buttons' activations go here (none ⇒ no event outputs).
     events: Option<Events>,
+    /// The web console's view of frames, gaze and activations (inert without a feed).
+    pub console: super::console_tap::ConsoleTap,
 }
 
 struct Events {
@@ -63,6 +65,7 @@ impl VisionSide {
             heartbeat: 0,
             heartbeat_at_report: 0,
             events: None,
+            console: Default::default(),
         }
     }
 
@@ -121,7 +124,10 @@ impl VisionSide {
     ) -> Option<Unhandled> {
         match e {
             GazeEvent::Frame { t, image, .. } => match vision.on_image(t, &image) {
-                Ok(d) => vh.set_markers_in_view(d.markers.len() as u32),
+                Ok(d) => {
+                    vh.set_markers_in_view(d.markers.len() as u32);
+                    self.console.on_frame(vision, t, image);
+                }
                 Err(e) => tracing::warn!("vision: frame dropped: {e:#}"),
             },
             GazeEvent::Gaze(s) => {
@@ -176,6 +182,7 @@ impl VisionSide {
         gp: Option<[f64; 2]>,
     ) -> Intent {
         let out = vision.on_gaze(t, gp);
+        self.console.on_gaze(gp, &out.buttons);
         self.seq = self.seq.wrapping_add(1);
         let mut i = out.intent;
         let chosen = i.action;
@@ -224,6 +231,7 @@ impl VisionSide {
         let cues = &self.cues;
         // Off the RT thread, never blocking: a full cue queue drops and counts.
         if chosen != Action::None {
+            self.console.on_action(vision, out.hit, chosen, t);
             if let Some(b) = out.hit {
                 let _ = cues.send(Cue::Activation {
                     button: b,

@@ -100,6 +100,8 @@ pub struct SessionOptions {
     /// The simulated arm: a Panda at FCI v5 or an FR3 at v10 (the controller's config
     /// names the same model and version).
     pub arm: dgui_rt::arm_model::Arm,
+    /// Serve the caregiver web console here (loopback, no token) while the session runs.
+    pub web: Option<std::net::SocketAddr>,
 }
 
 /// Faults the virtual-clock session can inject, to reproduce a situation seen in the field
@@ -133,6 +135,7 @@ impl Default for SessionOptions {
             overlay: None,
             progress: true,
             verbose: false,
+            web: None,
             progress_stderr: false,
             fault: None,
             mqtt: None,
@@ -306,8 +309,11 @@ fn run_in(
     if o.glasses_kind == crate::gaze::kind::GlassesKind::Neon {
         super::neon_glasses::configure(&generated.config)?;
     }
-    let loaded = config::load(&generated.config)
+    let mut loaded = config::load(&generated.config)
         .map_err(|e| anyhow::anyhow!("generated configuration refused:\n{e}"))?;
+    if let Some(a) = o.web {
+        loaded.config.web = crate::config::web::WebConfig::open_on(a);
+    }
     let iface = Interface::load(&generated.layout)
         .map_err(|e| anyhow::anyhow!("{}", e.into_messages().join("\n")))?;
     // The user was trained on the same dwell profile the controller runs with.
