@@ -10,6 +10,7 @@ use nalgebra::Vector3;
 
 use super::button::DwellKind;
 use super::diagnostic::{ConfigErrors, Diagnostic};
+use super::gaze_profile::GazeRobust;
 use super::tomlwalk::{Ctx, Table};
 
 /// Reference speeds above the end-effector limit (design §4: 0.6 m/s) are refused.
@@ -26,6 +27,8 @@ pub struct Profile {
     /// Zones computed from a scene frame older than this are dropped: the head may have
     /// moved, so an old zone no longer says what the user looks at.
     pub max_zone_age: Duration,
+    /// Robust selection (`[profile.gaze]`; all off unless the profile says so).
+    pub gaze: GazeRobust,
 }
 
 impl Default for Profile {
@@ -38,6 +41,7 @@ impl Default for Profile {
             v_ref: V_REF,
             user_frame: UserFrame::FACING_ROBOT,
             max_zone_age: Duration::from_millis(200),
+            gaze: GazeRobust::OFF,
         }
     }
 }
@@ -141,7 +145,17 @@ impl Profile {
                 }
             }),
         };
+        let gaze = match t.table("gaze") {
+            Some(g) => {
+                let r = GazeRobust::from_table(&g);
+                g.finish();
+                r
+            }
+            None if t.get("gaze").is_some() => None,
+            None => Some(d.gaze),
+        };
         Some(Profile {
+            gaze: gaze?,
             discrete: discrete?,
             continuous: continuous?,
             deliberate: deliberate?,

@@ -1,11 +1,15 @@
 //! Scene-camera vision: ArUco detection, button pose fusion, zones, hit test, the sans-IO
 //! gaze pipeline, and a synthetic-scene renderer for tests, benches and simulators.
 
+pub mod capture;
 pub mod detect;
+pub mod drift;
+pub mod filter;
 pub mod fusion;
 pub mod hit;
 pub mod pipeline;
 pub mod project;
+pub mod robust;
 
 pub use detect::{Detections, Detector, DetectorOptions, MarkerObs};
 pub use pipeline::{ButtonState, GazeOutput, Pipeline, Vision, ZoneState};

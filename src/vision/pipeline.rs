@@ -27,10 +27,12 @@ use heapless::Vec as HVec;
 use nalgebra::Isometry3;
 use opencv::core::Mat;
 
+use super::capture::ZoneView;
 use super::detect::{Detections, Detector, DetectorOptions};
 use super::fusion::{fuse_button, WEIGHT_EXPONENT};
-use super::hit::{centroid, point_in_polygon};
+use super::hit::centroid;
 use super::project::zone_polygon;
+use super::robust::Robust;
 use crate::interface::{
     ButtonAction, CameraModel, Interface, Profile, VisionConfig, MAX_BUTTONS, MAX_PARENTS,
 };
@@ -84,6 +86,7 @@ pub struct Pipeline {
     /// The latched motion button, if any.
     latched: Option<usize>,
     motion_allowed: bool,
+    robust: Robust,
 }
 
 impl Pipeline {
@@ -110,6 +113,7 @@ impl Pipeline {
             joy: Joy::default(),
             latched: None,
             motion_allowed: true,
+            robust: Robust::new(&profile.gaze, cam),
         }
     }
 
@@ -190,23 +194,17 @@ impl Pipeline {
         let gp = gp.filter(|p| p[0].is_finite() && p[1].is_finite());
         let n = self.dwell.len();
         let any_zone = (0..n).any(|i| self.fresh(i, t).is_some());
-        let tracking = gp.is_some() && any_zone;
-
-        let mut hit: Option<(usize, f64)> = None;
-        if let (true, Some(gp)) = (tracking, gp) {
-            let px = self.cam.gaze_to_pixel(gp);
-            for i in 0..n {
-                let Some(z) = self.fresh(i, t) else { continue };
-                if point_in_polygon(px, &z.polygon) {
-                    let c = centroid(&z.polygon);
-                    let d = (c[0] - px[0]).powi(2) + (c[1] - px[1]).powi(2);
-                    if hit.is_none_or(|(_, best)| d < best) {
-                        hit = Some((i, d));
-                    }
-                }
+        let px = gp.map(|g| self.cam.gaze_to_pixel(g));
+        let px = self.robust.pre(t, px, &self.cam);
+        let tracking = px.is_some() && any_zone;
+        let views = self.zone_views(t);
+        let hit = match (tracking, px) {
+            (true, Some(px)) => self.robust.select(px, &views),
+            _ => {
+                self.robust.lost();
+                None
             }
-        }
-        let hit = hit.map(|(i, _)| i);
+        };
 
         let mut joy = JoyBuilder::default();
         let mut action = Action::None;
@@ -246,6 +244,7 @@ impl Pipeline {
                 visible,
             });
         }
+        self.robust.post(t, &buttons, hit, &views, &self.cam);
         // Latch bookkeeping, after every dwell stepped: what ends a latch wins over what
         // starts one on the same sample.
         if let Some(i) = latch_rose {
@@ -289,6 +288,33 @@ impl Pipeline {
             hit: hit.map(|i| i as u16),
             fired_events: HVec::new(),
         }
+    }
+
+    /// The fresh zones as the selection sees them, with each button's projected centre.
+    fn zone_views(&self, t: Instant) -> HVec<ZoneView, MAX_BUTTONS> {
+        let mut v = HVec::new();
+        for i in 0..self.dwell.len() {
+            if let Some(z) = self.fresh(i, t) {
+                let c = z.cam_t_button * nalgebra::Point3::origin();
+                let centre = self.cam.project(&c).unwrap_or_else(|| centroid(&z.polygon));
+                let _ = v.push(ZoneView {
+                    button: i,
+                    polygon: z.polygon,
+                    centre,
+                });
+            }
+        }
+        v
+    }
+
+    /// Robust selection's state (drift estimate, rising edges).
+    pub fn robust(&self) -> &Robust {
+        &self.robust
+    }
+
+    /// Start re-estimating the tracker's offset from scratch (false: correction is off).
+    pub fn recalibrate(&mut self, t: Instant) -> bool {
+        self.robust.recalibrate(t)
     }
 
     /// What an event button's activation carries (its event name, id, label), stamped

@@ -1,0 +1,210 @@
+//! Robust selection for real eyes, as one sans-IO unit the pipeline calls at three points
+//! of every gaze sample: `pre` (fixation filter, then the drift correction), `select`
+//! (hit test with capture and hysteresis) and `post` (the dwell's outcome feeds the drift
+//! estimate). Each part follows `[profile.gaze]`; with everything off `pre` passes the
+//! sample through and `select` is the paper's hit test, so the pipeline is unchanged.
+
+use dgui_rt::time::{Duration, Instant};
+
+use super::capture::{self, Margins, ZoneView};
+use super::drift::{angles_pixel, pixel_angles, DriftEstimator};
+use super::filter::FixationFilter;
+use super::pipeline::ButtonState;
+use crate::interface::{CameraModel, GazeRobust};
+
+/// Time constant of the pull of a steady, confirmed fixation on the estimate (s).
+const STEADY_TAU_S: f64 = 3.0;
+/// Weight of one activation's residual.
+const ACTIVATION_WEIGHT: f64 = 0.5;
+/// A recalibration counts a fixation after it has been steady this long.
+const RECAL_FIXATION: Duration = Duration::from_millis(400);
+/// …on the button whose centre is nearest, if within the bound plus this (degrees).
+const RECAL_RADIUS_EXTRA_DEG: f64 = 4.0;
+
+fn deg_px(cam: &CameraModel, deg: f64) -> f64 {
+    cam.fx * deg.to_radians().tan()
+}
+
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+#[derive(Clone, Debug)]
+pub struct Robust {
+    cfg: GazeRobust,
+    filter: FixationFilter,
+    drift: DriftEstimator,
+    margins: Margins,
+    held: Option<usize>,
+    prev_active: u32,
+    rose: u32,
+    last_t: Option<Instant>,
+    /// This sample's filtered gaze before the correction (pixels).
+    raw: Option<[f64; 2]>,
+    fix_start: Option<Instant>,
+    fix_used: bool,
+    observations: u64,
+}
+
+impl Robust {
+    pub fn new(cfg: &GazeRobust, cam: &CameraModel) -> Self {
+        Robust {
+            cfg: *cfg,
+            filter: FixationFilter::new(cfg.window, deg_px(cam, cfg.saccade_deg)),
+            drift: DriftEstimator::new(cfg.drift_bound_deg, cfg.drift_age_s),
+            margins: Margins {
+                take_px: deg_px(cam, cfg.take_margin_deg),
+                keep_px: deg_px(cam, cfg.keep_margin_deg),
+            },
+            held: None,
+            prev_active: 0,
+            rose: 0,
+            last_t: None,
+            raw: None,
+            fix_start: None,
+            fix_used: false,
+            observations: 0,
+        }
+    }
+
+    pub fn config(&self) -> &GazeRobust {
+        &self.cfg
+    }
+
+    /// Filter and correct one sample (pixels). `None` stays `None`.
+    pub fn pre(&mut self, t: Instant, px: Option<[f64; 2]>, cam: &CameraModel) -> Option<[f64; 2]> {
+        self.drift.tick(t);
+        // The filter always runs: its fixations time the drift evidence even when its
+        // output is not used.
+        let f = self.filter.step(px);
+        match f {
+            Some(f) if f.samples <= 2 => {
+                self.fix_start = Some(t);
+                self.fix_used = false;
+            }
+            Some(_) => {}
+            None => self.fix_start = None,
+        }
+        let px = if self.cfg.filter { f.map(|f| f.px) } else { px };
+        self.raw = px;
+        if !self.cfg.drift {
+            return px;
+        }
+        let e = self.drift.value(t);
+        px.map(|p| angles_pixel(cam, sub(pixel_angles(cam, p), e)))
+    }
+
+    /// The button the (filtered, corrected) gaze selects among the fresh zones. Nothing
+    /// is selected during a recalibration: the user is looking at buttons on purpose.
+    pub fn select(&mut self, px: [f64; 2], zones: &[ZoneView]) -> Option<usize> {
+        let m = self.cfg.capture.then_some(self.margins);
+        let hit = capture::select(px, zones, self.held, m);
+        let hit = if self.drift.recalibrating() {
+            None
+        } else {
+            hit
+        };
+        self.held = hit;
+        hit
+    }
+
+    /// No gaze this sample: nothing is held.
+    pub fn lost(&mut self) {
+        self.held = None;
+    }
+
+    /// After the dwell stepped: rising edges and steady confirmed fixations are evidence
+    /// of where the tracker's offset lies.
+    pub fn post(
+        &mut self,
+        t: Instant,
+        buttons: &[ButtonState],
+        hit: Option<usize>,
+        zones: &[ZoneView],
+        cam: &CameraModel,
+    ) {
+        let active = buttons
+            .iter()
+            .filter(|b| b.active && (b.id as usize) < 32)
+            .fold(0u32, |m, b| m | 1 << b.id);
+        self.rose = active & !self.prev_active;
+        self.prev_active = active;
+        let dt = self
+            .last_t
+            .map_or(0.0, |l| t.saturating_since(l).as_secs_f64().min(0.1));
+        self.last_t = Some(t);
+        if !self.cfg.drift {
+            return;
+        }
+        let Some(raw) = self.raw else { return };
+        let ga = pixel_angles(cam, raw);
+        let residual = |z: &ZoneView| sub(ga, pixel_angles(cam, z.centre));
+        if self.drift.recalibrating() {
+            let steady = self
+                .fix_start
+                .is_some_and(|s| t.saturating_since(s) >= RECAL_FIXATION);
+            if steady && !self.fix_used {
+                let radius = self.drift.bound() + RECAL_RADIUS_EXTRA_DEG;
+                let near = zones
+                    .iter()
+                    .map(|z| (z, residual(z)))
+                    .map(|(z, r)| (z, r, (r[0] * r[0] + r[1] * r[1]).sqrt()))
+                    .filter(|(_, _, d)| *d <= radius)
+                    .min_by(|a, b| a.2.total_cmp(&b.2));
+                if let Some((z, r, _)) = near {
+                    self.fix_used = true;
+                    self.drift.recal_fixation(z.button, r, t);
+                    self.observations += 1;
+                }
+            }
+            return;
+        }
+        for z in zones {
+            if z.button < 32 && self.rose & (1 << z.button) != 0 {
+                self.drift.observe(residual(z), ACTIVATION_WEIGHT, t);
+                self.observations += 1;
+            }
+        }
+        let steady = self.filter_full();
+        if let (true, Some(h)) = (steady, hit) {
+            let on = buttons.iter().any(|b| b.id as usize == h && b.active);
+            if let (true, Some(z)) = (on, zones.iter().find(|z| z.button == h)) {
+                self.drift.observe(residual(z), dt / STEADY_TAU_S, t);
+            }
+        }
+    }
+
+    fn filter_full(&self) -> bool {
+        self.fix_start.is_some()
+    }
+
+    /// Buttons that turned active on the last sample (bit per button index).
+    pub fn rose(&self) -> u32 {
+        self.rose
+    }
+
+    /// The drift estimate (degrees, horizontal and vertical), when the correction is on.
+    pub fn drift_deg(&self, now: Instant) -> Option<[f64; 2]> {
+        self.cfg.drift.then(|| self.drift.value(now))
+    }
+
+    pub fn recalibrating(&self) -> bool {
+        self.drift.recalibrating()
+    }
+
+    /// Evidence taken so far (activations and recalibration fixations).
+    pub fn observations(&self) -> u64 {
+        self.observations
+    }
+
+    /// Re-estimate the offset from scratch from the next fixations on distinct buttons.
+    /// Refused (false) when the correction is off.
+    pub fn recalibrate(&mut self, now: Instant) -> bool {
+        if !self.cfg.drift {
+            return false;
+        }
+        self.drift.start_recalibration(now);
+        self.fix_start = None;
+        true
+    }
+}
