@@ -42,6 +42,14 @@ pub struct Args {
     /// Calibration drift σ (degrees).
     #[arg(long = "drift-deg", default_value_t = 0.5)]
     pub drift_deg: f64,
+    /// The measured gaze error model (good | typical | poor) instead of the old
+    /// noise/drift user; --noise-deg and --drift-deg then do not apply.
+    #[arg(long, value_enum)]
+    pub gaze: Option<crate::sim::gaze_model::GazePreset>,
+    /// Robust selection on in the controller's profile: fixation filter, capture,
+    /// online drift correction (virtual clock).
+    #[arg(long)]
+    pub robust: bool,
     /// A steady user: no noise, drift, glances away, blinks or head motion.
     #[arg(long = "zero-noise")]
     pub zero_noise: bool,
@@ -108,6 +116,8 @@ impl Args {
     pub fn user(&self) -> UserParams {
         let base = if self.zero_noise {
             UserParams::zero_noise()
+        } else if let Some(p) = self.gaze {
+            UserParams::preset(p)
         } else {
             UserParams {
                 noise_deg: self.noise_deg,
@@ -137,6 +147,11 @@ impl Args {
             verbose: self.verbose && !self.json,
             progress_stderr: false,
             fault: self.fault,
+            robust: if self.robust {
+                crate::interface::GazeRobust::ON
+            } else {
+                crate::interface::GazeRobust::OFF
+            },
         }
     }
 }
@@ -154,6 +169,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         Clock::Virtual => {
             let v = run_virtual(&a.session(), a.record.as_deref())?;
             print_stages(&v);
+            eprintln!("gaze: {}", serde_json::to_string(&v.gaze)?);
             v.result
         }
     };

@@ -312,6 +312,10 @@ impl Pipeline {
         &self.robust
     }
 
+    pub fn robust_mut(&mut self) -> &mut Robust {
+        &mut self.robust
+    }
+
     /// Start re-estimating the tracker's offset from scratch (false: correction is off).
     pub fn recalibrate(&mut self, t: Instant) -> bool {
         self.robust.recalibrate(t)

@@ -38,6 +38,7 @@ pub struct Robust {
     held: Option<usize>,
     prev_active: u32,
     rose: u32,
+    rose_acc: u32,
     last_t: Option<Instant>,
     /// This sample's filtered gaze before the correction (pixels).
     raw: Option<[f64; 2]>,
@@ -59,6 +60,7 @@ impl Robust {
             held: None,
             prev_active: 0,
             rose: 0,
+            rose_acc: 0,
             last_t: None,
             raw: None,
             fix_start: None,
@@ -129,6 +131,7 @@ impl Robust {
             .fold(0u32, |m, b| m | 1 << b.id);
         self.rose = active & !self.prev_active;
         self.prev_active = active;
+        self.rose_acc |= self.rose;
         let dt = self
             .last_t
             .map_or(0.0, |l| t.saturating_since(l).as_secs_f64().min(0.1));
@@ -181,6 +184,16 @@ impl Robust {
     /// Buttons that turned active on the last sample (bit per button index).
     pub fn rose(&self) -> u32 {
         self.rose
+    }
+
+    /// Buttons that turned active since the last call (for observers counting them).
+    pub fn take_rose(&mut self) -> u32 {
+        std::mem::take(&mut self.rose_acc)
+    }
+
+    /// The drift estimate as of the last sample.
+    pub fn last_drift_deg(&self) -> Option<[f64; 2]> {
+        self.drift_deg(self.last_t?)
     }
 
     /// The drift estimate (degrees, horizontal and vertical), when the correction is on.

@@ -13,6 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use super::params::UserParams;
 use super::table::EYE;
 use crate::interface::CameraModel;
+use crate::sim::gaze_model::{offset_pixel, ErrorState};
 use crate::render::scene::look_at;
 
 /// What the user looks at.
@@ -66,6 +67,11 @@ pub struct Eye {
     glance_until: f64,
     last_t: Option<f64>,
     phases: [f64; 4],
+    /// The measured error model (`None`: the old model, unchanged).
+    err: Option<ErrorState>,
+    /// A saccade in flight: from this pixel, since, for (s).
+    sacc: Option<([f64; 2], f64, f64)>,
+    last_px: Option<[f64; 2]>,
 }
 
 fn gauss(r: &mut ChaCha8Rng) -> f64 {
@@ -94,6 +100,9 @@ impl Eye {
             glance_until: f64::MIN,
             last_t: None,
             phases,
+            err: (!p.error.is_off()).then(|| ErrorState::new(p.error, seed)),
+            sacc: None,
+            last_px: None,
         }
     }
 
@@ -140,6 +149,7 @@ impl Eye {
     ) -> EyeOutput {
         let dt = self.last_t.map_or(0.0, |l| (now - l).max(0.0));
         self.last_t = Some(now);
+        let was_on = self.on;
         if let Some((t, at)) = self.pending {
             if now >= at {
                 self.on = t;
@@ -214,8 +224,14 @@ impl Eye {
         if self.p.blink_rate_hz > 0.0 && self.rng.random::<f64>() < self.p.blink_rate_hz * dt {
             self.blink_until = now + BLINK_S;
         }
+        let es = self.err.as_mut().map(|e| e.step(now));
         let gaze = if now < self.blink_until {
             None
+        } else if let Some(es) = es {
+            let local = world_t_cam.inverse() * r.fixation;
+            let moved = self.on != was_on;
+            cam.project(&local)
+                .and_then(|px| self.modelled(px, now, cam, moved, es.offset, es.lost))
         } else {
             let local = world_t_cam.inverse() * r.fixation;
             cam.project(&local).map(|px| {
@@ -231,6 +247,63 @@ impl Eye {
             on: self.on,
             since: self.since,
         }
+    }
+}
+
+impl Eye {
+    /// The measured model's sample: the saccade's flight, then offset, drift and noise as
+    /// angles of the gaze ray; `None` for a lost sample.
+    fn modelled(
+        &mut self,
+        px: [f64; 2],
+        now: f64,
+        cam: &CameraModel,
+        moved: bool,
+        offset: [f64; 2],
+        lost: bool,
+    ) -> Option<[f64; 2]> {
+        if moved {
+            if let (Some(from), Some(e)) = (self.last_px, self.err.as_ref()) {
+                let a = crate::vision::drift::pixel_angles(cam, from);
+                let b = crate::vision::drift::pixel_angles(cam, px);
+                let d = e.saccade_s((a[0] - b[0]).hypot(a[1] - b[1]));
+                self.sacc = (d > 0.0).then_some((from, now, d));
+            }
+        }
+        let shown = match self.sacc {
+            Some((from, t0, d)) if now < t0 + d => {
+                let k = ((now - t0) / d).clamp(0.0, 1.0);
+                [from[0] + k * (px[0] - from[0]), from[1] + k * (px[1] - from[1])]
+            }
+            _ => {
+                self.sacc = None;
+                px
+            }
+        };
+        self.last_px = Some(shown);
+        if lost {
+            return None;
+        }
+        let n = self.p.noise_deg;
+        let off = [
+            offset[0] + self.drift[0] + n * gauss(&mut self.rng),
+            offset[1] + self.drift[1] + n * gauss(&mut self.rng),
+        ];
+        Some(cam.pixel_to_gaze(offset_pixel(cam, shown, off)))
+    }
+
+    /// The measured model's true offset now (degrees): what a perfect drift estimate
+    /// would say. `None` for the old model.
+    pub fn true_offset_deg(&self) -> Option<[f64; 2]> {
+        self.err.as_ref().map(|e| {
+            let o = e.offset();
+            [o[0] + self.drift[0], o[1] + self.drift[1]]
+        })
+    }
+
+    /// Times of the slippage steps so far (s).
+    pub fn slips(&self) -> &[f64] {
+        self.err.as_ref().map_or(&[], |e| &e.slips)
     }
 }
 

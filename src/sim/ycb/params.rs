@@ -1,6 +1,8 @@
 //! The synthetic user's parameters: how their eyes and head behave. Every random effect is
 //! drawn from the session seed; `zero_noise` gives a perfectly steady user.
 
+use crate::sim::gaze_model::{GazeError, GazePreset};
+
 #[derive(Copy, Clone, Debug, PartialEq, serde::Serialize)]
 pub struct UserParams {
     /// Fixation noise, σ per gaze sample and axis (degrees).
@@ -22,6 +24,9 @@ pub struct UserParams {
     pub head_nod_deg: f64,
     /// "Close enough" for placing a block on its square (m, each horizontal axis).
     pub place_tolerance_m: f64,
+    /// Offset, slippage, data loss and saccade flight of the measured error model
+    /// (`--gaze`); all zero in the old model, which then behaves exactly as before.
+    pub error: GazeError,
 }
 
 impl Default for UserParams {
@@ -37,11 +42,27 @@ impl Default for UserParams {
             head_sway_m: 0.01,
             head_nod_deg: 1.5,
             place_tolerance_m: 0.003,
+            error: GazeError::default(),
         }
     }
 }
 
 impl UserParams {
+    /// A user whose eyes follow one of the measured presets.
+    pub fn preset(p: GazePreset) -> Self {
+        let m = p.model();
+        UserParams {
+            noise_deg: m.noise_deg,
+            latency_ms: m.latency_ms,
+            latency_jitter_ms: m.latency_jitter_ms,
+            drift_deg: m.drift_deg,
+            drift_tau_s: m.drift_tau_s,
+            blink_rate_hz: m.blink_rate_hz,
+            error: m.error,
+            ..UserParams::default()
+        }
+    }
+
     /// No noise, drift, glances, blinks or head motion; latency kept (it is behaviour, not
     /// noise) but without jitter.
     pub fn zero_noise() -> Self {

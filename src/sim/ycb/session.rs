@@ -65,6 +65,8 @@ pub struct SessionOptions {
     pub progress_stderr: bool,
     /// A fault injected into the simulated world (virtual clock only).
     pub fault: Option<Fault>,
+    /// Robust selection in the controller's profile (`[profile.gaze]`; off: the paper's).
+    pub robust: crate::interface::GazeRobust,
 }
 
 /// Faults the virtual-clock session can inject, to reproduce a situation seen in the field
@@ -100,6 +102,7 @@ impl Default for SessionOptions {
             verbose: false,
             progress_stderr: false,
             fault: None,
+            robust: crate::interface::GazeRobust::OFF,
         }
     }
 }

@@ -38,6 +38,8 @@ pub struct UserShared {
     /// The eye is on a button of the table card (for overlays of presses).
     pub on_card: AtomicBool,
     pub step: Mutex<Option<Step>>,
+    /// The error model's truth and the buttons the task wants (for the sweep).
+    pub truth: Mutex<super::gaze_watch::GazeTruth>,
 }
 
 const KEEP: usize = 64;
@@ -278,6 +280,17 @@ impl GazeProducer for SyntheticUser {
         self.on_since = (out.on, out.since);
         let on_card = matches!(out.on, Target::Button(i) if self.card_buttons.contains(&i));
         self.shared.on_card.store(on_card, Ordering::Relaxed);
+        if let Ok(mut g) = self.shared.truth.lock() {
+            let button = |t: Target| match t {
+                Target::Button(i) => Some(i),
+                _ => None,
+            };
+            g.offset = self.eye.true_offset_deg();
+            g.wanted = [button(self.eye.wanted()), button(out.on)];
+            if g.slips.len() != self.eye.slips().len() {
+                g.slips = self.eye.slips().to_vec();
+            }
+        }
         {
             let mut h = self.shared.heads.lock().unwrap_or_else(|e| e.into_inner());
             h.push_back((st.elapsed_us, out.world_t_cam));

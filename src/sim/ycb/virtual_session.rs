@@ -104,6 +104,8 @@ pub struct VirtualRun {
     pub sim_s: f64,
     pub wall_s: f64,
     pub stages: StageTimes,
+    /// Unintended activations and the drift estimate's error (the gaze sweep's figures).
+    pub gaze: super::gaze_watch::GazeStats,
 }
 
 fn say(o: &SessionOptions, msg: &str) {
@@ -289,7 +291,8 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
     let mut lstats = LoopStats::default();
     let base = crate::exec::vision_hook::vision_config(&cfg)?;
     let mut users = UserSide::new(&cfg, host.settings);
-    let vc = vision_config_for(&cfg, None, &base).map_err(anyhow::Error::msg)?;
+    let mut vc = vision_config_for(&cfg, None, &base).map_err(anyhow::Error::msg)?;
+    vc.profile.gaze = o.robust;
     let mut vision = Vision::new(&vc, DetectorOptions::default())?;
     let (cues, mut cue_rx) = crate::feedback::channel(crate::exec::feedback_hook::CUE_QUEUE);
     let mut side = VisionSide::new(crate::confirm::Confirm::from_config(&cfg.confirm)?, cues);
@@ -339,6 +342,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
     let secs = |t0: u64, ms: u64| ms.saturating_sub(t0) as f64 * 1e-3;
     let mut fault = o.fault.map(InjectedFault::new);
     let mut k: u64 = 0;
+    let mut gaze_watch = super::gaze_watch::GazeWatch::default();
     loop {
         k += 1;
         let now = Instant::from_micros(T0_US + k * 1000);
@@ -383,6 +387,11 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
             if let Some(Unhandled::Link { stream, status }) = un {
                 tracing::debug!("glasses {stream:?} link {status:?}");
             }
+        }
+
+        if go {
+            let truth = shared.truth.lock().unwrap_or_else(|e| e.into_inner());
+            gaze_watch.step(k as f64 * 1e-3, &mut vision.pipeline, &truth);
         }
 
         let x0 = std::time::Instant::now();
@@ -620,6 +629,7 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
         sim_s: k as f64 * 1e-3,
         wall_s: wall0.elapsed().as_secs_f64(),
         stages: st,
+        gaze: gaze_watch.finish(),
     })
 }
 
