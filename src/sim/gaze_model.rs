@@ -215,7 +215,10 @@ impl ErrorState {
         self.last_t = Some(now);
         let mut slipped = false;
         if now >= self.next_slip {
-            let (lo, hi) = (self.e.slip_min_deg, self.e.slip_max_deg.max(self.e.slip_min_deg));
+            let (lo, hi) = (
+                self.e.slip_min_deg,
+                self.e.slip_max_deg.max(self.e.slip_min_deg),
+            );
             let m = if hi > lo {
                 self.rng.random_range(lo..=hi)
             } else {
@@ -336,12 +339,18 @@ mod tests {
             let n = 200_000;
             let lost = (0..n).filter(|i| s.step(*i as f64 * 0.02).lost).count();
             let f = lost as f64 / n as f64;
-            assert!((f - m.error.loss_frac).abs() < 0.3 * m.error.loss_frac, "{p:?}: {f}");
+            assert!(
+                (f - m.error.loss_frac).abs() < 0.3 * m.error.loss_frac,
+                "{p:?}: {f}"
+            );
             if m.error.slip_per_min > 0.0 {
                 // 4000 s: the expected number of steps, within a wide band.
                 let want = m.error.slip_per_min * (4000.0 - 20.0) / 60.0;
                 let got = s.slips.len() as f64;
-                assert!(got > 0.5 * want && got < 1.5 * want, "{p:?}: {got} vs {want}");
+                assert!(
+                    got > 0.5 * want && got < 1.5 * want,
+                    "{p:?}: {got} vs {want}"
+                );
             }
         }
     }

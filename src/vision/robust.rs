@@ -210,6 +210,11 @@ impl Robust {
         self.observations
     }
 
+    /// The estimator itself (tests and tools that seed or inspect it).
+    pub fn drift_mut(&mut self) -> &mut DriftEstimator {
+        &mut self.drift
+    }
+
     /// Re-estimate the offset from scratch from the next fixations on distinct buttons.
     /// Refused (false) when the correction is off.
     pub fn recalibrate(&mut self, now: Instant) -> bool {

@@ -39,6 +39,15 @@ pub struct Args {
     /// real: wall clock over loopback; virtual: lockstep simulated time (fast, deterministic).
     #[arg(long, value_enum, default_value = "real")]
     clock: Clock,
+    /// The gaze sweep instead: these error-model presets (good,typical,poor), each with
+    /// robust selection off and on, on the virtual clock.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    gaze: Vec<crate::sim::gaze_model::GazePreset>,
+    /// Gaze sweep: first seed, and sessions run side by side.
+    #[arg(long = "first-seed", default_value_t = 1)]
+    first_seed: u64,
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
 }
 
 /// Mean and sample standard deviation.
@@ -89,6 +98,18 @@ impl Series {
 }
 
 pub fn main(a: Args, wiring: crate::exec::engine::Wiring) -> anyhow::Result<ExitCode> {
+    if !a.gaze.is_empty() {
+        return super::gaze_sweep::run(super::gaze_sweep::SweepArgs {
+            presets: a.gaze,
+            seeds: a.seeds,
+            first_seed: a.first_seed,
+            blocks: a.blocks,
+            timeout: a.timeout,
+            width: a.width,
+            height: a.height,
+            jobs: a.jobs,
+        });
+    }
     if a.clock == Clock::Real {
         eprintln!(
             "bench ycb: {} seeds × {} blocks, real time (1 kHz FCI wall clock) — this takes a while",

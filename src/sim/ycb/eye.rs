@@ -13,8 +13,8 @@ use rand_chacha::ChaCha8Rng;
 use super::params::UserParams;
 use super::table::EYE;
 use crate::interface::CameraModel;
-use crate::sim::gaze_model::{offset_pixel, ErrorState};
 use crate::render::scene::look_at;
+use crate::sim::gaze_model::{offset_pixel, ErrorState};
 
 /// What the user looks at.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -273,7 +273,10 @@ impl Eye {
         let shown = match self.sacc {
             Some((from, t0, d)) if now < t0 + d => {
                 let k = ((now - t0) / d).clamp(0.0, 1.0);
-                [from[0] + k * (px[0] - from[0]), from[1] + k * (px[1] - from[1])]
+                [
+                    from[0] + k * (px[0] - from[0]),
+                    from[1] + k * (px[1] - from[1]),
+                ]
             }
             _ => {
                 self.sacc = None;

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod camera;
 pub mod config_gen;
 pub mod eye;
+pub mod gaze_sweep;
 pub mod gaze_watch;
 pub mod keys;
 pub mod motion_model;

@@ -1,0 +1,355 @@
+//! Robust selection for real eyes (issue 13): the fixation filter, capture with hysteresis
+//! and the bounded online drift correction, as properties over random input.
+
+use std::path::Path;
+
+use dgui::interface::{GazeRobust, VisionConfig};
+use dgui::render::art::Placed;
+use dgui::render::synth::Stage;
+use dgui::sim::gaze_model::offset_pixel;
+use dgui::vision::capture::{select, Margins, ZoneView};
+use dgui::vision::detect::{Detections, MarkerObs};
+use dgui::vision::drift::DriftEstimator;
+use dgui::vision::filter::FixationFilter;
+use dgui::vision::hit::{distance_to_edge, point_in_polygon};
+use dgui::vision::pipeline::Pipeline;
+use dgui::vision::project::centre_pixel;
+use dgui_rt::time::Instant;
+use proptest::prelude::*;
+
+fn config(robust: GazeRobust) -> VisionConfig {
+    let mut c = VisionConfig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("config/layouts/default.toml"),
+    )
+    .unwrap();
+    c.profile.gaze = robust;
+    c
+}
+
+/// Perfect detections of every interface marker in view of `stage`.
+fn ideal(cfg: &VisionConfig, stage: &Stage) -> Detections {
+    let layout = cfg.interface.groups();
+    let poses = stage.poses();
+    let placed = Placed {
+        iface: &cfg.interface,
+        layout: &layout,
+        poses: &poses,
+    };
+    let mut d = Detections::default();
+    for id in cfg.interface.marker_ids() {
+        let (Some(w), Some(c)) = (
+            placed.marker_world(id),
+            placed.marker_corners(&cfg.camera, &stage.camera, id),
+        ) else {
+            continue;
+        };
+        if c.iter()
+            .any(|p| p[0] < 0.0 || p[1] < 0.0 || p[0] > 1919.0 || p[1] > 1079.0)
+        {
+            continue;
+        }
+        d.markers.push(MarkerObs {
+            id,
+            corners: c.map(|p| [p[0] as f32, p[1] as f32]),
+            cam_t_marker: stage.camera.inverse() * w,
+            side_m: cfg.interface.markers.side_of(id),
+            reproj_px: 0.0,
+        });
+    }
+    d
+}
+
+/// The pixel of a button's true centre.
+fn centre_of(cfg: &VisionConfig, stage: &Stage, id: &str) -> [f64; 2] {
+    let layout = cfg.interface.groups();
+    let poses = stage.poses();
+    let placed = Placed {
+        iface: &cfg.interface,
+        layout: &layout,
+        poses: &poses,
+    };
+    let i = cfg.interface.button_index(id).unwrap();
+    let pose = stage.camera.inverse() * placed.button_world(i).unwrap();
+    centre_pixel(&cfg.camera, &pose).unwrap()
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+fn square(button: usize, c: [f64; 2], half: f64) -> ZoneView {
+    ZoneView {
+        button,
+        polygon: [
+            [c[0] - half, c[1] - half],
+            [c[0] + half, c[1] - half],
+            [c[0] + half, c[1] + half],
+            [c[0] - half, c[1] + half],
+        ],
+        centre: c,
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// After any history, a saccade to a new steady point shows in the output one sample
+    /// late at most: within the saccade threshold of it from its second sample, exactly
+    /// on it once the window has filled with it.
+    #[test]
+    fn the_fixation_filter_adds_at_most_one_sample_of_latency(
+        history in prop::collection::vec(prop::option::weighted(0.9, (0.0..1000.0f64, 0.0..600.0f64)), 0..40),
+        target in (0.0..1000.0f64, 0.0..600.0f64),
+        window in 1usize..8,
+        sacc in 5.0..60.0f64,
+    ) {
+        let mut f = FixationFilter::new(window, sacc);
+        for h in &history {
+            f.step(h.map(|(x, y)| [x, y]));
+        }
+        let c = [target.0, target.1];
+        for k in 0..window + 3 {
+            let o = f.step(Some(c)).unwrap();
+            if k >= 1 {
+                prop_assert!(dist(o.px, c) <= sacc + 1e-9, "sample {}: {:?} vs {:?}", k, o.px, c);
+            }
+            if k > window {
+                prop_assert!(dist(o.px, c) < 1e-9, "sample {}: {:?}", k, o.px);
+            }
+        }
+    }
+
+    /// The filter and capture never select a button whose zone (plus the keep margin and
+    /// the saccade threshold) the raw gaze never came near.
+    #[test]
+    fn filter_and_capture_never_select_a_zone_the_gaze_never_came_near(
+        zones in prop::collection::vec((0.0..1600.0f64, 0.0..900.0f64, 20.0..80.0f64), 1..6),
+        walk in prop::collection::vec((0.0..1920.0f64, 0.0..1080.0f64), 1..80),
+        take in 0.0..30.0f64,
+        extra in 0.0..30.0f64,
+        sacc in 5.0..40.0f64,
+    ) {
+        let views: Vec<ZoneView> = zones
+            .iter()
+            .enumerate()
+            .map(|(i, &(x, y, h))| square(i, [x, y], h))
+            .collect();
+        let m = Margins { take_px: take, keep_px: take + extra };
+        let reach = m.keep_px + sacc;
+        // The zone the walk stays clear of: every sample farther than `reach` from it.
+        let far = &views[0];
+        let mut f = FixationFilter::new(5, sacc);
+        let mut held = None;
+        for &(x, y) in &walk {
+            let p = [x, y];
+            if point_in_polygon(p, &far.polygon) || distance_to_edge(p, &far.polygon) <= reach {
+                continue;
+            }
+            let Some(o) = f.step(Some(p)) else { continue };
+            held = select(o.px, &views, held, Some(m));
+            prop_assert_ne!(held, Some(far.button), "at {:?} filtered {:?}", p, o.px);
+        }
+    }
+
+    /// A point outside two zones and equally far from both selects neither, whichever of
+    /// them was looked at before.
+    #[test]
+    fn a_gaze_point_equidistant_from_two_zones_selects_neither(
+        gap in 0.5..80.0f64,
+        half in 10.0..80.0f64,
+        y in -200.0..200.0f64,
+        angle in 0.0..std::f64::consts::TAU,
+        held in prop::option::of(0usize..2),
+        take in 0.1..40.0f64,
+        extra in 0.0..40.0f64,
+    ) {
+        // Two squares mirrored about x = 0, rotated together about the origin.
+        let (s, c) = angle.sin_cos();
+        let rot = |p: [f64; 2]| [960.0 + c * p[0] - s * p[1], 540.0 + s * p[0] + c * p[1]];
+        let zone = |button: usize, sign: f64| {
+            let cx = sign * (gap / 2.0 + half);
+            let corners = [[-half, -half], [half, -half], [half, half], [-half, half]]
+                .map(|q| rot([cx + q[0], q[1]]));
+            ZoneView { button, polygon: corners, centre: rot([cx, 0.0]) }
+        };
+        let views = [zone(0, -1.0), zone(1, 1.0)];
+        let p = rot([0.0, y]);
+        let m = Margins { take_px: take, keep_px: take + extra };
+        prop_assert_eq!(select(p, &views, held, Some(m)), None);
+    }
+
+    /// Whatever evidence it is fed (any residual, weight, timing, recalibration), the
+    /// estimate never exceeds its bound.
+    #[test]
+    fn the_drift_estimate_stays_within_its_bound_for_any_input(
+        bound in 0.0..6.0f64,
+        ops in prop::collection::vec(
+            (0u8..4, -1e6..1e6f64, -1e6..1e6f64, -2.0..3.0f64, 0u64..100_000_000),
+            1..60),
+    ) {
+        let mut d = DriftEstimator::new(bound, 30.0);
+        let mut t = 1_000_000u64;
+        for (op, x, y, w, dt) in ops {
+            t += dt;
+            let now = Instant::from_micros(t);
+            match op {
+                0 => d.observe([x, y], w, now),
+                1 => d.start_recalibration(now),
+                2 => { d.recal_fixation((x.abs() as usize) % 5, [x, y], now); }
+                _ => d.tick(now),
+            }
+            let v = d.value(now);
+            prop_assert!(v[0].hypot(v[1]) <= bound + 1e-9, "{:?} > {}", v, bound);
+        }
+    }
+}
+
+const PERIOD_MS: u64 = 20;
+
+/// Look at `id` for `ms` with the tracker `offset_deg` off, then at empty table for 1 s.
+fn look(
+    p: &mut Pipeline,
+    cfg: &VisionConfig,
+    stage: &Stage,
+    t: &mut u64,
+    at: [f64; 2],
+    ms: u64,
+    offset_deg: [f64; 2],
+) -> usize {
+    let det = ideal(cfg, stage);
+    let mut rises = 0;
+    for _ in 0..ms / PERIOD_MS {
+        *t += PERIOD_MS;
+        let now = Instant::from_millis(*t);
+        if (*t / PERIOD_MS).is_multiple_of(2) {
+            p.on_frame(now, &det);
+        }
+        let px = offset_pixel(&cfg.camera, at, offset_deg);
+        p.on_gaze(now, Some(cfg.camera.pixel_to_gaze(px)));
+        rises += p.robust_mut().take_rose().count_ones() as usize;
+    }
+    rises
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// With the correction on, a fixed tracker offset up to the bound is removed after K
+    /// activations: alternating looks at the gripper buttons, each activating once.
+    #[test]
+    fn with_correction_on_a_fixed_offset_up_to_the_bound_is_removed_after_k_activations(
+        mag in 0.0..3.0f64,
+        dir in 0.0..std::f64::consts::TAU,
+    ) {
+        let cfg = config(GazeRobust::ON);
+        let stage = Stage::looking_at_table();
+        let mut p = Pipeline::from_config(&cfg);
+        let offset = [mag * dir.cos(), mag * dir.sin()];
+        let a = centre_of(&cfg, &stage, "gripper_open");
+        let b = centre_of(&cfg, &stage, "gripper_close");
+        let away = [a[0], (a[1] - 400.0).max(20.0)];
+        // An offset that puts the gaze on a neighbouring button activates that one: no
+        // correction can tell it from a real press (the bound and a recalibration are
+        // the answer there). The property is about offsets that leave each look on its
+        // own button or on none.
+        p.on_frame(Instant::from_millis(0), &ideal(&cfg, &stage));
+        let views: Vec<ZoneView> = p
+            .zones()
+            .iter()
+            .enumerate()
+            .filter_map(|(i, z)| z.as_ref().map(|z| ZoneView { button: i, polygon: z.polygon, centre: z.polygon[0] }))
+            .collect();
+        let deg = |d: f64| cfg.camera.fx * d.to_radians().tan();
+        let g = GazeRobust::ON;
+        let m = Margins { take_px: deg(g.take_margin_deg), keep_px: deg(g.keep_margin_deg) };
+        let ia = cfg.interface.button_index("gripper_open").unwrap();
+        let ib = cfg.interface.button_index("gripper_close").unwrap();
+        let lands = |c: [f64; 2]| select(offset_pixel(&cfg.camera, c, offset), &views, None, Some(m));
+        let (la, lb) = (lands(a), lands(b));
+        prop_assume!(la.is_none_or(|x| x == ia) && lb.is_none_or(|x| x == ib));
+        prop_assume!(la.is_some() || lb.is_some());
+        let mut t = 0;
+        let mut rises = 0;
+        const K: usize = 6;
+        // An offset toward the other button may take neither at first (between the two);
+        // the look at the other one then lands beyond it and is captured.
+        for i in 0..4 * K {
+            if rises >= K {
+                break;
+            }
+            rises += look(&mut p, &cfg, &stage, &mut t, if i % 2 == 0 { a } else { b }, 1300, offset);
+            look(&mut p, &cfg, &stage, &mut t, away, 600, offset);
+        }
+        prop_assert!(rises >= K, "{} activations", rises);
+        let e = p.robust().last_drift_deg().unwrap();
+        let err = (e[0] - offset[0]).hypot(e[1] - offset[1]);
+        prop_assert!(err < 0.25, "estimate {:?} vs offset {:?}: {:.2}°", e, offset, err);
+    }
+
+    /// With the correction on and any estimate within its bound, gaze that stays clear of
+    /// every zone by the bound plus the margins never activates a button, moves the arm or
+    /// fires an action.
+    #[test]
+    fn with_correction_on_a_look_at_empty_space_never_presses(
+        est in (0.0..3.0f64, 0.0..std::f64::consts::TAU),
+        walk in prop::collection::vec((0.0..1920.0f64, 0.0..1080.0f64), 1..150),
+        table in any::<bool>(),
+    ) {
+        let cfg = config(GazeRobust::ON);
+        let stage = if table { Stage::looking_at_table() } else { Stage::looking_at_plate() };
+        let mut p = Pipeline::from_config(&cfg);
+        let t0 = Instant::from_millis(0);
+        p.on_frame(t0, &ideal(&cfg, &stage));
+        p.robust_mut().drift_mut().observe([est.0 * est.1.cos(), est.0 * est.1.sin()], 1.0, t0);
+        let g = GazeRobust::ON;
+        let deg = |d: f64| cfg.camera.fx * d.to_radians().tan();
+        // The bound's shift is largest at the image edge; 1.3 covers the lens's stretch.
+        let reach = 1.3 * deg(g.drift_bound_deg) + deg(g.keep_margin_deg) + deg(g.saccade_deg);
+        let det = ideal(&cfg, &stage);
+        let mut t = 0;
+        for &(x, y) in &walk {
+            let px = [x, y];
+            let near = p.zones().iter().flatten().any(|z| {
+                point_in_polygon(px, &z.polygon) || distance_to_edge(px, &z.polygon) <= reach
+            });
+            if near {
+                continue;
+            }
+            // Several samples per point: a steady look, long enough for any dwell.
+            for _ in 0..60 {
+                t += PERIOD_MS;
+                let now = Instant::from_millis(t);
+                if (t / PERIOD_MS).is_multiple_of(2) {
+                    p.on_frame(now, &det);
+                }
+                let o = p.on_gaze(now, Some(cfg.camera.pixel_to_gaze(px)));
+                prop_assert!(o.buttons.iter().all(|b| !b.active), "at {:?}", px);
+                prop_assert_eq!(o.intent.v, [0.0; 3]);
+                prop_assert_eq!(o.intent.action, dgui_rt::intent::Action::None);
+            }
+        }
+    }
+}
+
+#[test]
+fn the_profile_reads_and_checks_its_gaze_table() {
+    use dgui::interface::Profile;
+    let p = Profile::from_toml_str(
+        "u.toml",
+        "[profile]\n[profile.gaze]\nfilter = true\ndrift = true\ndrift_bound_deg = 2.5\n",
+    )
+    .unwrap();
+    assert!(p.gaze.filter && p.gaze.drift && !p.gaze.capture);
+    assert_eq!(p.gaze.drift_bound_deg, 2.5);
+    let e = Profile::from_toml_str(
+        "u.toml",
+        "[profile]\n[profile.gaze]\ndrift_bound_deg = 9\nkeep_margn_deg = 1\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("u.toml:3:19: profile.gaze.drift_bound_deg"),
+        "{e}"
+    );
+    assert!(e.contains("keep_margn_deg"), "{e}");
+}
