@@ -353,3 +353,37 @@ fn the_profile_reads_and_checks_its_gaze_table() {
     );
     assert!(e.contains("keep_margn_deg"), "{e}");
 }
+
+#[test]
+fn a_recalibration_re_estimates_the_offset_from_three_buttons_and_presses_nothing() {
+    let cfg = config(GazeRobust::ON);
+    let stage = Stage::looking_at_table();
+    let mut p = Pipeline::from_config(&cfg);
+    let t0 = Instant::from_millis(0);
+    p.on_frame(t0, &ideal(&cfg, &stage));
+    // A wrong estimate learnt before (the glasses slipped since).
+    p.robust_mut().drift_mut().observe([-2.0, 0.5], 1.0, t0);
+    let offset = [1.2, 0.9];
+    assert!(p.recalibrate(Instant::from_millis(20)));
+    assert!(p.robust().recalibrating());
+    let det = ideal(&cfg, &stage);
+    let mut t = 20;
+    for id in ["gripper_open", "gripper_close", "pause"] {
+        let c = centre_of(&cfg, &stage, id);
+        for _ in 0..35 {
+            t += PERIOD_MS;
+            let now = Instant::from_millis(t);
+            p.on_frame(now, &det);
+            let px = offset_pixel(&cfg.camera, c, offset);
+            let o = p.on_gaze(now, Some(cfg.camera.pixel_to_gaze(px)));
+            if p.robust().recalibrating() {
+                assert!(o.buttons.iter().all(|b| !b.active), "{id} pressed");
+                assert_eq!(o.intent.action, dgui_rt::intent::Action::None);
+            }
+        }
+    }
+    assert!(!p.robust().recalibrating(), "three buttons end it");
+    let e = p.robust().last_drift_deg().unwrap();
+    let err = (e[0] - offset[0]).hypot(e[1] - offset[1]);
+    assert!(err < 0.1, "estimate {e:?} vs {offset:?}");
+}

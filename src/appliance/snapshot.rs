@@ -8,6 +8,7 @@ use dgui_rt::mode::Mode;
 use serde::Serialize;
 
 use super::watchdog_gate::Verdict;
+use crate::contract::drift_health::DriftReply;
 use crate::contract::vision_health::VisionHealth;
 
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -36,6 +37,7 @@ pub struct Snapshot {
     pub speed: dgui_rt::settings::SpeedMode,
     pub auto: dgui_rt::goto::AutoStatus,
     pub tcp: [f64; 3],
+    pub gaze_drift: DriftReply,
 }
 
 /// Glasses input dropped as untrustworthy (malformed includes bad TS packets).
@@ -89,6 +91,7 @@ impl Snapshot {
             speed: h.speed(),
             auto: h.auto().0,
             tcp: h.tcp(),
+            gaze_drift: v.drift.read(),
         }
     }
 
@@ -183,6 +186,8 @@ pub struct StatusReply<'a> {
     /// The last autonomous move (home, macro step): running, arrived, interrupted, …
     pub auto: &'a str,
     pub tcp_m: [f64; 3],
+    /// The gaze drift correction's current estimate (zero and disabled when off).
+    pub gaze_drift: DriftReply,
 }
 
 impl<'a> StatusReply<'a> {
@@ -211,6 +216,7 @@ impl<'a> StatusReply<'a> {
             speed: s.speed.name(),
             auto: s.auto.name(),
             tcp_m: s.tcp,
+            gaze_drift: s.gaze_drift,
         }
     }
 }
@@ -271,5 +277,27 @@ mod tests {
         assert_eq!(reply["late_commands"], 3);
         assert_eq!(reply["success_rate"], 0.97);
         assert_eq!(reply["estop"], "low-success-rate");
+    }
+}
+
+#[cfg(test)]
+mod drift_tests {
+    use super::*;
+
+    #[test]
+    fn status_shows_the_gaze_drift_estimate() {
+        let h = Health::new();
+        let v = VisionHealth::new();
+        let reply = serde_json::to_value(StatusReply::new(&Snapshot::read(&h, &v))).unwrap();
+        assert_eq!(reply["gaze_drift"]["enabled"], false);
+        v.drift.set(Some([0.6, -0.8]), false, 7);
+        let reply = serde_json::to_value(StatusReply::new(&Snapshot::read(&h, &v))).unwrap();
+        let d = &reply["gaze_drift"];
+        assert_eq!(d["enabled"], true);
+        assert_eq!(d["observations"], 7);
+        assert!(
+            (d["magnitude_deg"].as_f64().unwrap() - 1.0).abs() < 1e-12,
+            "{d}"
+        );
     }
 }

@@ -3,6 +3,7 @@
 //! the mailbox from the control socket to the vision side. Both `exec` (which implements
 //! them) and `appliance` (which drives them) import these; neither imports the other.
 
+pub mod drift_health;
 pub mod engine;
 pub mod host_requests;
 pub mod service_hook;

@@ -22,6 +22,8 @@ pub struct VisionHealth {
     pub gaze_foreign: AtomicU64,
     pub gaze_stale: AtomicU64,
     pub gaze_clock_outliers: AtomicU64,
+    /// The gaze drift correction's estimate (issue 13).
+    pub drift: super::drift_health::DriftHealth,
 }
 
 impl VisionHealth {

@@ -8,6 +8,7 @@ pub mod gaze_drops;
 pub mod gripper_hook;
 pub mod log;
 pub mod macro_player;
+pub mod recalibrate;
 pub mod telemetry_hook;
 pub mod user_side;
 pub mod vision_hook;

@@ -257,6 +257,7 @@ impl UserSide {
                 .into())
             }
             HostRequest::SaveMacro => self.save_recording(),
+            HostRequest::Recalibrate => Err("recalibration is the vision side's".into()),
         }
     }
 

@@ -23,6 +23,7 @@ use crate::interface::user::UserProfile;
 use crate::interface::{Profile, VisionConfig};
 use crate::vision::detect::DetectorOptions;
 use crate::vision::pipeline::Vision;
+use dgui_wire::control::HostRequest;
 
 pub struct VisionHook {
     pub intents: Tx<Intent>,
@@ -126,6 +127,13 @@ fn run(
         vh.beat();
         if let Some(rx) = &requests {
             while let Ok((r, reply)) = rx.try_recv() {
+                if r == HostRequest::Recalibrate {
+                    let _ = reply.send(super::recalibrate::start(
+                        &mut vision.pipeline,
+                        monotonic_now(),
+                    ));
+                    continue;
+                }
                 let mut switch = |u: &UserProfile| -> Result<(), String> {
                     let nvc = vision_config_for(&ctx.config, Some(u), &base)?;
                     let nv = Vision::new(&nvc, DetectorOptions::default())

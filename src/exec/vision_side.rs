@@ -95,6 +95,9 @@ impl VisionSide {
             },
             GazeEvent::Gaze(s) => {
                 let i = self.on_gaze(vision, users, s.t, if s.valid { s.gp } else { None });
+                let r = vision.pipeline.robust();
+                vh.drift
+                    .set(r.last_drift_deg(), r.recalibrating(), r.observations());
                 intents.push(i);
                 let d = intents.dropped();
                 if d > self.dropped_reported && d.is_power_of_two() {

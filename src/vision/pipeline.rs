@@ -317,7 +317,13 @@ impl Pipeline {
     }
 
     /// Start re-estimating the tracker's offset from scratch (false: correction is off).
+    /// Every dwell and a latched motion end first: nothing carries on while the user
+    /// looks at buttons for the recalibration.
     pub fn recalibrate(&mut self, t: Instant) -> bool {
+        if !self.robust.config().drift {
+            return false;
+        }
+        self.reset_dwell();
         self.robust.recalibrate(t)
     }
 

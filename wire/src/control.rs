@@ -26,7 +26,7 @@ pub const COMMANDS: [(&str, Action); 12] = [
 pub const HELP: &str =
     "status | arm | disarm | pause | resume | estop | reset-estop | home | stop | \
 speed-slow | speed-normal | speed-fast | speed-toggle | user [NAME] | macro NAME | \
-macro-record NAME | macro-point | macro-save | macro-cancel";
+macro-record NAME | macro-point | macro-save | macro-cancel | recalibrate";
 
 /// Requests the vision side answers (it owns the pipeline, the profile and the macros).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -38,6 +38,8 @@ pub enum HostRequest {
     MacroPoint,
     SaveMacro,
     CancelMacro,
+    /// Re-estimate the gaze tracker's offset from the next looks at a few buttons.
+    Recalibrate,
 }
 
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -110,7 +112,7 @@ pub fn parse_request(line: &str) -> Result<Request, String> {
     let known = COMMANDS.iter().any(|(n, _)| *n == word)
         || matches!(
             word,
-            "status" | "macro-point" | "macro-save" | "macro-cancel"
+            "status" | "macro-point" | "macro-save" | "macro-cancel" | "recalibrate"
         );
     if !known {
         return Err(format!("unknown command '{}' ({HELP})", shown(word)));
@@ -123,6 +125,7 @@ pub fn parse_request(line: &str) -> Result<Request, String> {
         "macro-point" => return Ok(Request::Host(HostRequest::MacroPoint)),
         "macro-save" => return Ok(Request::Host(HostRequest::SaveMacro)),
         "macro-cancel" => return Ok(Request::Host(HostRequest::CancelMacro)),
+        "recalibrate" => return Ok(Request::Host(HostRequest::Recalibrate)),
         _ => {}
     }
     COMMANDS
