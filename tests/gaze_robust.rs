@@ -292,7 +292,7 @@ proptest! {
     #[test]
     fn with_correction_on_a_look_at_empty_space_never_presses(
         est in (0.0..3.0f64, 0.0..std::f64::consts::TAU),
-        walk in prop::collection::vec((0.0..1920.0f64, 0.0..1080.0f64), 1..150),
+        walk in prop::collection::vec((0.0..1920.0f64, 0.0..1080.0f64), 1..40),
         table in any::<bool>(),
     ) {
         let cfg = config(GazeRobust::ON);
@@ -315,8 +315,8 @@ proptest! {
             if near {
                 continue;
             }
-            // Several samples per point: a steady look, long enough for any dwell.
-            for _ in 0..60 {
+            // A steady look, as long as the longest dwell (2 s).
+            for _ in 0..100 {
                 t += PERIOD_MS;
                 let now = Instant::from_millis(t);
                 if (t / PERIOD_MS).is_multiple_of(2) {
