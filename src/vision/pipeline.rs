@@ -115,6 +115,7 @@ impl Pipeline {
             motion_allowed: true,
             robust: Robust::new(&profile.gaze, cam),
         }
+        .with_learnable()
     }
 
     pub fn from_config(cfg: &VisionConfig) -> Self {
@@ -288,6 +289,20 @@ impl Pipeline {
             hit: hit.map(|i| i as u16),
             fired_events: HVec::new(),
         }
+    }
+
+    /// Deliberate presses (discrete and deliberate dwell) teach the drift estimate;
+    /// motion arrows do not (see `Robust::set_learnable`).
+    fn with_learnable(mut self) -> Self {
+        let mask = self
+            .iface
+            .buttons
+            .iter()
+            .enumerate()
+            .filter(|(i, b)| *i < 32 && b.dwell != crate::interface::DwellKind::Continuous)
+            .fold(0u32, |m, (i, _)| m | 1 << i);
+        self.robust.set_learnable(mask);
+        self
     }
 
     /// The fresh zones as the selection sees them, with each button's projected centre.

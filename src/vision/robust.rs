@@ -14,6 +14,8 @@ use crate::interface::{CameraModel, GazeRobust};
 
 /// Time constant of the pull of a steady, confirmed fixation on the estimate (s).
 const STEADY_TAU_S: f64 = 3.0;
+/// A steady fixation counts only this near the button's centre after correction (degrees).
+const STEADY_NEAR_DEG: f64 = 1.5;
 /// Weight of one activation's residual.
 const ACTIVATION_WEIGHT: f64 = 0.5;
 /// A recalibration counts a fixation after it has been steady this long.
@@ -45,6 +47,8 @@ pub struct Robust {
     fix_start: Option<Instant>,
     fix_used: bool,
     observations: u64,
+    /// Buttons whose activations and fixations teach the estimate (bit per button).
+    learnable: u32,
 }
 
 impl Robust {
@@ -66,7 +70,17 @@ impl Robust {
             fix_start: None,
             fix_used: false,
             observations: 0,
+            learnable: u32::MAX,
         }
+    }
+
+    /// Only these buttons teach the drift estimate. Motion arrows must not: they sit
+    /// around the point the user watches (the hand), so a look there that the estimate
+    /// has shifted onto an arrow would teach the estimate to shift it further — a
+    /// runaway seen in the sweep (typical, seed 2). Deliberate presses of the card's
+    /// buttons are looks at a known point.
+    pub fn set_learnable(&mut self, mask: u32) {
+        self.learnable = mask;
     }
 
     pub fn config(&self) -> &GazeRobust {
@@ -162,8 +176,9 @@ impl Robust {
             }
             return;
         }
+        let learns = |b: usize| b < 32 && self.learnable & (1 << b) != 0;
         for z in zones {
-            if z.button < 32 && self.rose & (1 << z.button) != 0 {
+            if learns(z.button) && self.rose & (1 << z.button) != 0 {
                 self.drift.observe(residual(z), ACTIVATION_WEIGHT, t);
                 self.observations += 1;
             }
@@ -171,8 +186,13 @@ impl Robust {
         let steady = self.filter_full();
         if let (true, Some(h)) = (steady, hit) {
             let on = buttons.iter().any(|b| b.id as usize == h && b.active);
-            if let (true, Some(z)) = (on, zones.iter().find(|z| z.button == h)) {
-                self.drift.observe(residual(z), dt / STEADY_TAU_S, t);
+            if let (true, true, Some(z)) = (on, learns(h), zones.iter().find(|z| z.button == h)) {
+                let r = residual(z);
+                let e = self.drift.value(t);
+                // Near the centre once corrected: a look at the button, not at its edge.
+                if (r[0] - e[0]).hypot(r[1] - e[1]) <= STEADY_NEAR_DEG {
+                    self.drift.observe(r, dt / STEADY_TAU_S, t);
+                }
             }
         }
     }
