@@ -8,6 +8,7 @@ use dgui_rt::mode::Mode;
 use serde::Serialize;
 
 use super::watchdog_gate::Verdict;
+use crate::contract::drift_health::DriftReply;
 use crate::contract::vision_health::VisionHealth;
 
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -42,6 +43,7 @@ pub struct Snapshot {
     pub auto: dgui_rt::goto::AutoStatus,
     pub tcp: [f64; 3],
     pub events: EventsReply,
+    pub gaze_drift: DriftReply,
 }
 
 /// The environment buttons' outputs: activations and what became of them; the MQTT
@@ -139,6 +141,7 @@ impl Snapshot {
             auto: h.auto().0,
             tcp: h.tcp(),
             events: EventsReply::read(&v.events),
+            gaze_drift: v.drift.read(),
         }
     }
 
@@ -246,6 +249,8 @@ pub struct StatusReply<'a> {
     /// calibration (null when the service has no REST client).
     pub glasses_rest: Option<crate::gaze::tobii_rest::monitor::RestReport>,
     pub events: EventsReply,
+    /// The gaze drift correction's current estimate (zero and disabled when off).
+    pub gaze_drift: DriftReply,
 }
 
 impl<'a> StatusReply<'a> {
@@ -279,6 +284,7 @@ impl<'a> StatusReply<'a> {
             tcp_m: s.tcp,
             glasses_rest: None,
             events: s.events,
+            gaze_drift: s.gaze_drift,
         }
     }
 }
@@ -363,5 +369,27 @@ mod tests {
         v.events.mqtt_connected.store(1, Ordering::Relaxed);
         let line = status_line(&Snapshot::read(&h, &v), Verdict::Healthy);
         assert!(!line.contains("MQTT"), "{line}");
+    }
+}
+
+#[cfg(test)]
+mod drift_tests {
+    use super::*;
+
+    #[test]
+    fn status_shows_the_gaze_drift_estimate() {
+        let h = Health::new();
+        let v = VisionHealth::new();
+        let reply = serde_json::to_value(StatusReply::new(&Snapshot::read(&h, &v))).unwrap();
+        assert_eq!(reply["gaze_drift"]["enabled"], false);
+        v.drift.set(Some([0.6, -0.8]), false, 7);
+        let reply = serde_json::to_value(StatusReply::new(&Snapshot::read(&h, &v))).unwrap();
+        let d = &reply["gaze_drift"];
+        assert_eq!(d["enabled"], true);
+        assert_eq!(d["observations"], 7);
+        assert!(
+            (d["magnitude_deg"].as_f64().unwrap() - 1.0).abs() < 1e-12,
+            "{d}"
+        );
     }
 }

@@ -4,6 +4,7 @@
 //! them) and `appliance` (which drives them) import these; neither imports the other.
 
 pub mod console_feed;
+pub mod drift_health;
 pub mod engine;
 pub mod host_requests;
 pub mod service_hook;

@@ -29,6 +29,8 @@ pub struct VisionHealth {
     pub gaze_samples: AtomicU64,
     /// Capture to end of detection of the latest frame, µs (`ctl status`: vision latency).
     pub latency_us: AtomicU64,
+    /// The gaze drift correction's estimate (issue 13).
+    pub drift: super::drift_health::DriftHealth,
 }
 
 impl VisionHealth {

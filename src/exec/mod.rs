@@ -11,6 +11,7 @@ pub mod gripper_hook;
 pub mod log;
 pub mod macro_player;
 pub mod neon_source;
+pub mod recalibrate;
 pub mod telemetry_hook;
 pub mod user_side;
 pub mod vision_hook;

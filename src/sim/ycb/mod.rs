@@ -7,6 +7,8 @@ pub mod camera;
 pub mod config_gen;
 pub mod env_card;
 pub mod eye;
+pub mod gaze_sweep;
+pub mod gaze_watch;
 pub mod keys;
 pub mod motion_model;
 pub mod neon_glasses;

@@ -102,6 +102,8 @@ pub struct SessionOptions {
     pub arm: dgui_rt::arm_model::Arm,
     /// Serve the caregiver web console here (loopback, no token) while the session runs.
     pub web: Option<std::net::SocketAddr>,
+    /// Robust selection in the controller's profile (`[profile.gaze]`; off: the paper's).
+    pub robust: crate::interface::GazeRobust,
 }
 
 /// Faults the virtual-clock session can inject, to reproduce a situation seen in the field
@@ -142,6 +144,7 @@ impl Default for SessionOptions {
             glasses_kind: crate::gaze::kind::GlassesKind::Tobii,
             env_card: false,
             arm: dgui_rt::arm_model::Arm::Panda,
+            robust: crate::interface::GazeRobust::OFF,
         }
     }
 }
