@@ -116,7 +116,16 @@ impl LiveCore {
                     );
                 }
                 Datagram::Sync { ts, pts } => {
-                    if self.plausible(ts, rx) {
+                    // A pair is two device clocks read together: arriving late does not
+                    // make it wrong. Under load the data thread delivers everything over
+                    // 100 ms late, and dropping the late pairs left every frame unsynced
+                    // (seen in `bench gaze` at load 25). Early pairs (a different clock,
+                    // or forged) are still dropped.
+                    let late = self
+                        .clock
+                        .offset()
+                        .is_some_and(|est| rx.as_micros() as i64 - ts as i64 > est);
+                    if self.plausible(ts, rx) || late {
                         self.sync.add(ts, pts);
                     }
                 }
@@ -234,5 +243,80 @@ impl LiveCore {
     }
     pub fn released_unframed(&self) -> u64 {
         self.merger.released_unframed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn datagram(d: Datagram, rx_us: u64) -> Internal {
+        Internal::Datagram {
+            d,
+            rx: Instant::from_micros(rx_us),
+        }
+    }
+
+    fn frame(pts: u64, at_us: u64) -> Internal {
+        Internal::Frame(DecodedFrame {
+            pts,
+            image: opencv::core::Mat::default(),
+            fed_at: Instant::from_micros(at_us),
+            decoded_at: Instant::from_micros(at_us),
+        })
+    }
+
+    #[test]
+    fn a_sync_pair_that_arrives_late_still_times_frames_and_an_early_one_does_not() {
+        let mut c = LiveCore::new(Duration::from_millis(500), Duration::from_millis(0));
+        // Gaze at 50 Hz sets the map: local = device + 1 s (+ 1 ms delay).
+        for i in 0..50u64 {
+            let ts = 5_000_000 + i * 20_000;
+            let gaze = Datagram::Gaze {
+                ts,
+                gidx: i,
+                gp: Some([0.5, 0.5]),
+                valid: true,
+                off_scene: false,
+            };
+            c.input(
+                datagram(gaze, ts + 1_001_000),
+                Instant::from_micros(ts + 1_001_000),
+            );
+        }
+        // A pair stamped at device 6.0 s arrives 400 ms late (a loaded VM): kept.
+        let late = Datagram::Sync {
+            ts: 6_000_000,
+            pts: 90_000,
+        };
+        c.input(datagram(late, 7_401_000), Instant::from_micros(7_401_000));
+        c.input(
+            frame(90_000 + 900, 7_450_000),
+            Instant::from_micros(7_450_000),
+        );
+        assert_eq!((c.frames_decoded, c.frames_unsynced), (1, 0));
+        // One stamped 0.5 s in the future (another clock, or forged) is not.
+        let mut fresh = LiveCore::new(Duration::from_millis(500), Duration::from_millis(0));
+        for i in 0..50u64 {
+            let ts = 5_000_000 + i * 20_000;
+            let gaze = Datagram::Gaze {
+                ts,
+                gidx: i,
+                gp: Some([0.5, 0.5]),
+                valid: true,
+                off_scene: false,
+            };
+            fresh.input(
+                datagram(gaze, ts + 1_001_000),
+                Instant::from_micros(ts + 1_001_000),
+            );
+        }
+        let early = Datagram::Sync {
+            ts: 6_500_000,
+            pts: 90_000,
+        };
+        fresh.input(datagram(early, 7_001_000), Instant::from_micros(7_001_000));
+        fresh.input(frame(90_000, 7_010_000), Instant::from_micros(7_010_000));
+        assert_eq!((fresh.frames_decoded, fresh.frames_unsynced), (1, 1));
     }
 }
