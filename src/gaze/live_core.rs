@@ -266,57 +266,41 @@ mod tests {
         })
     }
 
+    /// A core whose map has seen 1 s of gaze at 50 Hz: local = device + 1 s (+ 1 ms delay).
+    fn mapped_core() -> LiveCore {
+        let mut c = LiveCore::new(Duration::from_millis(500), Duration::from_millis(0));
+        for i in 0..50u64 {
+            let ts = 5_000_000 + i * 20_000;
+            let gaze = Datagram::Gaze {
+                ts,
+                gidx: i,
+                gp: Some([0.5, 0.5]),
+                valid: true,
+                off_scene: false,
+            };
+            let rx = ts + 1_001_000;
+            c.input(datagram(gaze, rx), Instant::from_micros(rx));
+        }
+        c
+    }
+
+    /// Feeds one sync pair arriving at `rx_us`, then a frame at its PTS; (decoded, unsynced).
+    fn frame_after_pair(ts: u64, rx_us: u64) -> (u64, u64) {
+        let mut c = mapped_core();
+        let pair = Datagram::Sync { ts, pts: 90_000 };
+        c.input(datagram(pair, rx_us), Instant::from_micros(rx_us));
+        c.input(
+            frame(90_900, rx_us + 50_000),
+            Instant::from_micros(rx_us + 50_000),
+        );
+        (c.frames_decoded, c.frames_unsynced)
+    }
+
     #[test]
     fn a_sync_pair_that_arrives_late_still_times_frames_and_an_early_one_does_not() {
-        let mut c = LiveCore::new(Duration::from_millis(500), Duration::from_millis(0));
-        // Gaze at 50 Hz sets the map: local = device + 1 s (+ 1 ms delay).
-        for i in 0..50u64 {
-            let ts = 5_000_000 + i * 20_000;
-            let gaze = Datagram::Gaze {
-                ts,
-                gidx: i,
-                gp: Some([0.5, 0.5]),
-                valid: true,
-                off_scene: false,
-            };
-            c.input(
-                datagram(gaze, ts + 1_001_000),
-                Instant::from_micros(ts + 1_001_000),
-            );
-        }
-        // A pair stamped at device 6.0 s arrives 400 ms late (a loaded VM): kept.
-        let late = Datagram::Sync {
-            ts: 6_000_000,
-            pts: 90_000,
-        };
-        c.input(datagram(late, 7_401_000), Instant::from_micros(7_401_000));
-        c.input(
-            frame(90_000 + 900, 7_450_000),
-            Instant::from_micros(7_450_000),
-        );
-        assert_eq!((c.frames_decoded, c.frames_unsynced), (1, 0));
-        // One stamped 0.5 s in the future (another clock, or forged) is not.
-        let mut fresh = LiveCore::new(Duration::from_millis(500), Duration::from_millis(0));
-        for i in 0..50u64 {
-            let ts = 5_000_000 + i * 20_000;
-            let gaze = Datagram::Gaze {
-                ts,
-                gidx: i,
-                gp: Some([0.5, 0.5]),
-                valid: true,
-                off_scene: false,
-            };
-            fresh.input(
-                datagram(gaze, ts + 1_001_000),
-                Instant::from_micros(ts + 1_001_000),
-            );
-        }
-        let early = Datagram::Sync {
-            ts: 6_500_000,
-            pts: 90_000,
-        };
-        fresh.input(datagram(early, 7_001_000), Instant::from_micros(7_001_000));
-        fresh.input(frame(90_000, 7_010_000), Instant::from_micros(7_010_000));
-        assert_eq!((fresh.frames_decoded, fresh.frames_unsynced), (1, 1));
+        // Stamped at device 6.0 s, arriving 400 ms late (a loaded VM): kept.
+        assert_eq!(frame_after_pair(6_000_000, 7_401_000), (1, 0));
+        // Stamped 0.5 s in the future (another clock, or forged): dropped.
+        assert_eq!(frame_after_pair(6_500_000, 7_001_000), (1, 1));
     }
 }

@@ -31,6 +31,7 @@ pub mod decoder;
 pub mod kind;
 pub mod link;
 pub mod live_core;
+pub mod live_pump;
 pub mod merge;
 pub mod neon;
 pub mod record;

@@ -8,7 +8,7 @@
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::sync::mpsc::{self, Receiver};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
@@ -16,7 +16,6 @@ use anyhow::Context;
 use dgui_rt::time::Duration;
 use serde::Deserialize;
 
-use super::clock::monotonic_now;
 use super::decoder::H264Decoder;
 use super::live_core::{Internal, LiveCore};
 use super::record::{frame_time_line, LineSink, Recorder};
@@ -194,30 +193,12 @@ impl TobiiGlasses {
 
 impl GazeSource for TobiiGlasses {
     fn next_event(&mut self, timeout: std::time::Duration) -> Next {
-        let start = monotonic_now();
-        let end = start + Duration::from_micros(timeout.as_micros() as u64);
-        loop {
-            let now = monotonic_now();
-            self.core.poll(now);
-            if let Some(e) = self.core.pop() {
-                if let (Some(rec), GazeEvent::Frame { pts, device_ts, .. }) =
-                    (&mut self.frame_times, &e)
-                {
-                    rec.write_line(frame_time_line(*pts, *device_ts).as_bytes());
-                }
-                return Next::Event(e);
+        let rec = &mut self.frame_times;
+        super::live_pump::next_event(&mut self.core, &self.rx, timeout, |e| {
+            if let (Some(rec), GazeEvent::Frame { pts, device_ts, .. }) = (rec.as_mut(), e) {
+                rec.write_line(frame_time_line(*pts, *device_ts).as_bytes());
             }
-            if now >= end {
-                return Next::Idle;
-            }
-            let until = self.core.next_deadline().map_or(end, |d| d.min(end));
-            let wait = std::time::Duration::from_micros((until - now).as_micros().max(1));
-            match self.rx.recv_timeout(wait) {
-                Ok(m) => self.core.input(m, monotonic_now()),
-                Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => return Next::End,
-            }
-        }
+        })
     }
 
     fn status(&self) -> SourceStatus {
@@ -225,15 +206,7 @@ impl GazeSource for TobiiGlasses {
     }
 
     fn counters(&self) -> GazeCounters {
-        let mut c = *self.counters.lock().unwrap_or_else(|e| e.into_inner());
-        c.frames_unsynced = self.core.frames_unsynced;
-        c.frames_decoded = self.core.frames_decoded;
-        c.gaze_released_without_frame = self.core.released_unframed();
-        c.clock_resets = self.core.clock_resets();
-        c.clock_outliers = self.core.clock_outliers();
-        c.gaze_stale = self.core.gaze_stale;
-        c.sync_restarts = self.core.sync_restarts();
-        c
+        super::live_pump::counters(&self.core, &self.counters)
     }
 }
 
