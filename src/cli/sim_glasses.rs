@@ -66,6 +66,31 @@ pub struct Args {
     /// Neon only: take the glasses off (worn = 0) after this many seconds.
     #[arg(long)]
     take_off_after: Option<f64>,
+    /// Tobii: the scripted tour seen through the measured gaze error model (good |
+    /// typical | poor: offset, drift, slippage, noise, blinks, lost samples).
+    #[arg(long, value_enum)]
+    gaze: Option<crate::sim::gaze_model::GazePreset>,
+    /// The error model's seed (its offset, slippage times and noise).
+    #[arg(long, default_value_t = 1)]
+    gaze_seed: u64,
+}
+
+/// The gaze the simulated glasses send: the scripted tour, through the error model when
+/// `--gaze` names a preset.
+fn gaze_producer(a: &Args) -> Box<dyn crate::sim::glasses::producers::GazeProducer> {
+    match a.gaze {
+        None => Box::new(ScriptedGaze::tour()),
+        Some(p) => {
+            let cam = crate::interface::CameraModel::tobii_g2_1080p()
+                .scaled_to(a.width as u32, a.height as u32);
+            Box::new(crate::sim::gaze_model::ModelledGaze::new(
+                ScriptedGaze::tour(),
+                cam,
+                p.model(),
+                a.gaze_seed,
+            ))
+        }
+    }
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -104,12 +129,12 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
     if a.stamp {
         frames = frames.with_stamp();
     }
-    if let Some(dir) = a.record_to {
+    if let Some(dir) = a.record_to.clone() {
         let secs = a.duration.unwrap_or(60.0);
         let s = crate::sim::glasses::offline::record_session(
             &cfg,
             &mut frames,
-            &mut ScriptedGaze::tour(),
+            gaze_producer(&a).as_mut(),
             secs,
             &dir,
         )?;
@@ -119,7 +144,7 @@ pub fn main(a: Args) -> anyhow::Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
-    let sim = SimGlasses::spawn(cfg, Box::new(frames), Box::new(ScriptedGaze::tour()))?;
+    let sim = SimGlasses::spawn(cfg, Box::new(frames), gaze_producer(&a))?;
     eprintln!(
         "sim-glasses: serving on {} (video {:?}, REST {})",
         sim.local_addr(),
