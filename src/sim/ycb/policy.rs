@@ -577,6 +577,11 @@ impl Policy {
             Step::Close(i) => {
                 if self.gripper_settled(o) {
                     if o.grasped && o.blocks.get(i).is_some_and(|b| b.1) {
+                        // Held: the misses before it are over. Left counting, the
+                        // release on the square would read as "open after a missed
+                        // grasp" and send the user back for the same block, forever
+                        // (a CI run re-placed block 1 seven times until its timeout).
+                        self.retries = 0;
                         self.go(Step::Lift(i, true), t);
                     } else {
                         // Missed: open and try again (twice), then leave it.
@@ -720,6 +725,63 @@ mod tests {
             }
         }
         (tcp, p.step_now())
+    }
+
+    /// Close(0) after one missed grasp, then the release on the square: where the user
+    /// goes next.
+    fn after_a_miss_then_a_grasp_and_a_release() -> Step {
+        let text = super::super::config_gen::default_layout_text();
+        let vc = crate::interface::toml_layout::parse(std::path::Path::new("layout.toml"), &text)
+            .unwrap();
+        let profile = Profile::default();
+        let keys = Keys::from_interface(&vc.interface).unwrap();
+        let uf = profile.user_frame;
+        let mut p = Policy::new(
+            keys,
+            MotionModel::from_profile(&profile),
+            [uf.left, uf.forward, uf.up],
+            vec![[0.40, 0.03], [0.46, 0.03]],
+            1.1,
+            2.5,
+            Tuning::default(),
+        );
+        let block = Vector3::new(0.43, -0.10, 0.01);
+        let obs = |t: f64, width: f64, held: bool| Obs {
+            t,
+            tcp: Vector3::new(0.43, -0.10, 0.02),
+            vel: Vector3::zeros(),
+            width,
+            grasped: held,
+            blocks: vec![(block, held), (block, false)],
+            on: Target::Plate,
+            since: 0.0,
+        };
+        p.retries = 1;
+        p.step = Step::Close(0);
+        p.width_at_press = 0.08;
+        let mut t = 0.0;
+        while p.step == Step::Close(0) && t < 5.0 {
+            p.await_effect(&obs(t, 0.02, true), 0.0);
+            t += 0.02;
+        }
+        assert_eq!(p.step, Step::Lift(0, true), "the grasp held");
+        p.step = Step::Open(0);
+        p.width_at_press = 0.02;
+        p.width_hist = None;
+        let since = t;
+        while p.step == Step::Open(0) && t < since + 5.0 {
+            p.await_effect(&obs(t, 0.08, false), since);
+            t += 0.02;
+        }
+        p.step
+    }
+
+    #[test]
+    fn a_block_held_after_a_missed_grasp_is_left_where_it_was_placed() {
+        assert_eq!(
+            after_a_miss_then_a_grasp_and_a_release(),
+            Step::Lift(0, false)
+        );
     }
 
     #[test]
