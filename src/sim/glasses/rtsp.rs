@@ -83,15 +83,16 @@ pub fn serve(
     }
 }
 
-struct Request {
-    method: String,
-    url: String,
-    cseq: String,
-    transport: Option<String>,
+/// One RTSP request as both simulated glasses' servers (Tobii, Neon) read it.
+pub(super) struct Request {
+    pub(super) method: String,
+    pub(super) url: String,
+    pub(super) cseq: String,
+    pub(super) transport: Option<String>,
 }
 
 /// Read one request, skipping interleaved `$` frames (the client's RTCP).
-fn read_request(r: &mut BufReader<TcpStream>) -> std::io::Result<Option<Request>> {
+pub(super) fn read_request(r: &mut BufReader<TcpStream>) -> std::io::Result<Option<Request>> {
     loop {
         let buf = r.fill_buf()?;
         if buf.is_empty() {

@@ -3,7 +3,7 @@
 //! the client's `client_port` pair, or interleaved on the connection when the client asks
 //! for `RTP/AVP/TCP`. Sender reports go on the RTCP channel of the same transport.
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufReader, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Receiver;
@@ -13,6 +13,7 @@ use std::time::Duration;
 use dgui_wire::rtp::{self, SenderReport};
 use dgui_wire::rtsp::base64_encode;
 
+use super::super::rtsp::read_request;
 use super::{Item, Shared, RTP_CLOCK_HZ};
 
 const PT_GAZE: u8 = 99;
@@ -62,68 +63,6 @@ fn camera_of(url: &str) -> Option<Camera> {
         Some(Camera::World)
     } else {
         None
-    }
-}
-
-struct Request {
-    method: String,
-    url: String,
-    cseq: String,
-    transport: Option<String>,
-}
-
-fn read_request(r: &mut BufReader<TcpStream>) -> std::io::Result<Option<Request>> {
-    loop {
-        let buf = r.fill_buf()?;
-        if buf.is_empty() {
-            return Ok(None);
-        }
-        if buf[0] == b'$' {
-            // The client's RTCP receiver reports: read and ignore.
-            let mut hdr = [0u8; 4];
-            r.read_exact(&mut hdr)?;
-            let mut skip = vec![0u8; usize::from(u16::from_be_bytes([hdr[2], hdr[3]]))];
-            r.read_exact(&mut skip)?;
-            continue;
-        }
-        let mut line = String::new();
-        if r.read_line(&mut line)? == 0 {
-            return Ok(None);
-        }
-        let line = line.trim();
-        if line.is_empty() {
-            continue;
-        }
-        let mut parts = line.split_whitespace();
-        let method = parts.next().unwrap_or("").to_string();
-        let url = parts.next().unwrap_or("").to_string();
-        let (mut cseq, mut transport, mut length) = ("0".to_string(), None, 0usize);
-        loop {
-            let mut h = String::new();
-            if r.read_line(&mut h)? == 0 {
-                return Ok(None);
-            }
-            let h = h.trim_end();
-            if h.is_empty() {
-                break;
-            }
-            if let Some((k, v)) = h.split_once(':') {
-                match k.trim().to_ascii_lowercase().as_str() {
-                    "cseq" => cseq = v.trim().to_string(),
-                    "transport" => transport = Some(v.trim().to_string()),
-                    "content-length" => length = v.trim().parse().unwrap_or(0).min(65536),
-                    _ => {}
-                }
-            }
-        }
-        let mut body = vec![0u8; length];
-        r.read_exact(&mut body)?;
-        return Ok(Some(Request {
-            method,
-            url,
-            cseq,
-            transport,
-        }));
     }
 }
 
