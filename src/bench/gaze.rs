@@ -148,13 +148,53 @@ fn bench_decoder(width: i32, height: i32) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn percentiles(mut v: Vec<f64>) -> serde_json::Value {
+pub(super) fn percentiles(mut v: Vec<f64>) -> serde_json::Value {
     if v.is_empty() {
         return serde_json::Value::Null;
     }
     v.sort_by(f64::total_cmp);
     let p = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
     serde_json::json!({"n": v.len(), "p50": p(0.5), "p95": p(0.95), "max": p(1.0)})
+}
+
+/// What a live client delivered over a bench run: delivery ages (ms) and the stamped
+/// frames' (index, device time) for the sync error against the simulator's truth.
+pub(super) struct LiveRun {
+    pub gaze_age: Vec<f64>,
+    pub frame_age: Vec<f64>,
+    pub stamped: Vec<(u64, u64)>,
+}
+
+/// Pump `client` for `seconds` of wall time, as the vision side would.
+pub(super) fn watch_live(client: &mut dyn GazeSource, seconds: f64) -> LiveRun {
+    let mut run = LiveRun {
+        gaze_age: Vec::new(),
+        frame_age: Vec::new(),
+        stamped: Vec::new(),
+    };
+    let clock = MonotonicClock;
+    let end = clock.deadline(dgui_rt::time::Duration::from_secs_f64(seconds));
+    while clock.now() < end {
+        if let Next::Event(e) = client.next_event(Duration::from_millis(100)) {
+            let now = monotonic_now();
+            match e {
+                GazeEvent::Gaze(s) => run.gaze_age.push((now - s.t).as_micros() as f64 / 1000.0),
+                GazeEvent::Frame {
+                    t,
+                    device_ts,
+                    image,
+                    ..
+                } => {
+                    run.frame_age.push((now - t).as_micros() as f64 / 1000.0);
+                    if let Some(i) = read_index(&image) {
+                        run.stamped.push((i, device_ts));
+                    }
+                }
+                GazeEvent::Link { .. } => {}
+            }
+        }
+    }
+    run
 }
 
 fn bench_live(a: &Args) -> anyhow::Result<()> {
@@ -175,30 +215,12 @@ fn bench_live(a: &Args) -> anyhow::Result<()> {
         ..TobiiConfig::default()
     };
     let mut client = TobiiGlasses::connect(&cfg)?;
-    let (mut gaze_age, mut frame_age, mut sync_err) = (Vec::new(), Vec::new(), Vec::new());
-    let mut stamped = Vec::new();
-    let clock = MonotonicClock;
-    let end = clock.deadline(dgui_rt::time::Duration::from_secs_f64(a.seconds));
-    while clock.now() < end {
-        if let Next::Event(e) = client.next_event(Duration::from_millis(100)) {
-            let now = monotonic_now();
-            match e {
-                GazeEvent::Gaze(s) => gaze_age.push((now - s.t).as_micros() as f64 / 1000.0),
-                GazeEvent::Frame {
-                    t,
-                    device_ts,
-                    image,
-                    ..
-                } => {
-                    frame_age.push((now - t).as_micros() as f64 / 1000.0);
-                    if let Some(i) = read_index(&image) {
-                        stamped.push((i, device_ts));
-                    }
-                }
-                GazeEvent::Link { .. } => {}
-            }
-        }
-    }
+    let LiveRun {
+        gaze_age,
+        frame_age,
+        stamped,
+    } = watch_live(&mut client, a.seconds);
+    let mut sync_err = Vec::new();
     let truth = sim.stats().truth;
     for (i, ts) in stamped {
         if let Some(f) = truth.iter().find(|f| f.index == i) {

@@ -4,17 +4,15 @@
 //! (the sender-report sync). Decoding is the same ffmpeg decoder the Tobii half measures.
 
 use std::net::IpAddr;
-use std::time::Duration;
 // Allow-listed in tools/check-time.py with bench/gaze.rs: nanosecond throughput figures.
 use std::time::Instant as BenchTimer;
 
-use dgui_rt::time::{Clock, MonotonicClock};
 use dgui_wire::rtp;
 
+use super::gaze::{percentiles, watch_live, LiveRun};
 use crate::gaze::neon::{NeonConfig, NeonGlasses};
-use crate::gaze::{monotonic_now, GazeEvent, GazeSource, Next};
+use crate::gaze::GazeSource;
 use crate::sim::glasses::neon::{NeonSim, NeonSimConfig};
-use crate::sim::glasses::producers::read_index;
 use crate::sim::glasses::{ArucoFrames, ScriptedGaze};
 
 pub fn run(listen: IpAddr, width: i32, height: i32, seconds: f64) -> anyhow::Result<()> {
@@ -74,15 +72,6 @@ fn bench_parse() {
     );
 }
 
-fn percentiles(mut v: Vec<f64>) -> serde_json::Value {
-    if v.is_empty() {
-        return serde_json::Value::Null;
-    }
-    v.sort_by(f64::total_cmp);
-    let p = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-    serde_json::json!({"n": v.len(), "p50": p(0.5), "p95": p(0.95), "max": p(1.0)})
-}
-
 fn bench_live(listen: IpAddr, width: i32, height: i32, seconds: f64) -> anyhow::Result<()> {
     let frames = ArucoFrames::default_layout(width, height)?.with_stamp();
     let sim = NeonSim::spawn(
@@ -103,30 +92,12 @@ fn bench_live(listen: IpAddr, width: i32, height: i32, seconds: f64) -> anyhow::
         scene_height: f64::from(height),
         ..NeonConfig::default()
     })?;
-    let (mut gaze_age, mut frame_age, mut sync_err) = (Vec::new(), Vec::new(), Vec::new());
-    let mut stamped = Vec::new();
-    let clock = MonotonicClock;
-    let end = clock.deadline(dgui_rt::time::Duration::from_secs_f64(seconds));
-    while clock.now() < end {
-        if let Next::Event(e) = client.next_event(Duration::from_millis(100)) {
-            let now = monotonic_now();
-            match e {
-                GazeEvent::Gaze(s) => gaze_age.push((now - s.t).as_micros() as f64 / 1000.0),
-                GazeEvent::Frame {
-                    t,
-                    device_ts,
-                    image,
-                    ..
-                } => {
-                    frame_age.push((now - t).as_micros() as f64 / 1000.0);
-                    if let Some(i) = read_index(&image) {
-                        stamped.push((i, device_ts));
-                    }
-                }
-                GazeEvent::Link { .. } => {}
-            }
-        }
-    }
+    let LiveRun {
+        gaze_age,
+        frame_age,
+        stamped,
+    } = watch_live(&mut client, seconds);
+    let mut sync_err = Vec::new();
     let truth = sim.stats().truth;
     for (i, ts) in stamped {
         if let Some(f) = truth.iter().find(|f| f.index == i) {
