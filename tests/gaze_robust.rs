@@ -154,6 +154,43 @@ proptest! {
 
 const PERIOD_MS: u64 = 20;
 
+/// Where looks at OPEN and at CLOSE land with the tracker `offset_deg` off (after the
+/// pipeline's correction): 0 on OPEN, 1 on CLOSE, 2 on another button, `None` on none.
+fn gripper_looks_land(
+    cfg: &VisionConfig,
+    stage: &Stage,
+    p: &Pipeline,
+    offset_deg: [f64; 2],
+) -> (Option<usize>, Option<usize>) {
+    let views: Vec<ZoneView> = p
+        .zones()
+        .iter()
+        .enumerate()
+        .filter_map(|(i, z)| {
+            z.as_ref().map(|z| ZoneView {
+                button: i,
+                polygon: z.polygon,
+                centre: z.polygon[0],
+            })
+        })
+        .collect();
+    let deg = |d: f64| cfg.camera.fx * d.to_radians().tan();
+    let g = GazeRobust::ON;
+    let m = Margins::all(deg(g.take_margin_deg), deg(g.keep_margin_deg));
+    let ids = ["gripper_open", "gripper_close"].map(|id| cfg.interface.button_index(id).unwrap());
+    let lands = |id: &str| {
+        let c = centre_of(cfg, stage, id);
+        select(
+            offset_pixel(&cfg.camera, c, offset_deg),
+            &views,
+            None,
+            Some(m),
+        )
+        .map(|b| ids.iter().position(|&i| i == b).unwrap_or(2))
+    };
+    (lands("gripper_open"), lands("gripper_close"))
+}
+
 /// Look at `id` for `ms` with the tracker `offset_deg` off, then at empty table for 1 s.
 fn look(
     p: &mut Pipeline,
@@ -201,20 +238,8 @@ proptest! {
         // the answer there). The property is about offsets that leave each look on its
         // own button or on none.
         p.on_frame(Instant::from_millis(0), &ideal(&cfg, &stage));
-        let views: Vec<ZoneView> = p
-            .zones()
-            .iter()
-            .enumerate()
-            .filter_map(|(i, z)| z.as_ref().map(|z| ZoneView { button: i, polygon: z.polygon, centre: z.polygon[0] }))
-            .collect();
-        let deg = |d: f64| cfg.camera.fx * d.to_radians().tan();
-        let g = GazeRobust::ON;
-        let m = Margins::all(deg(g.take_margin_deg), deg(g.keep_margin_deg));
-        let ia = cfg.interface.button_index("gripper_open").unwrap();
-        let ib = cfg.interface.button_index("gripper_close").unwrap();
-        let lands = |c: [f64; 2]| select(offset_pixel(&cfg.camera, c, offset), &views, None, Some(m));
-        let (la, lb) = (lands(a), lands(b));
-        prop_assume!(la.is_none_or(|x| x == ia) && lb.is_none_or(|x| x == ib));
+        let (la, lb) = gripper_looks_land(&cfg, &stage, &p, offset);
+        prop_assume!(la.is_none_or(|x| x == 0) && lb.is_none_or(|x| x == 1));
         prop_assume!(la.is_some() || lb.is_some());
         let mut t = 0;
         let mut rises = 0;
@@ -232,6 +257,41 @@ proptest! {
         let e = p.robust().last_drift_deg().unwrap();
         let err = (e[0] - offset[0]).hypot(e[1] - offset[1]);
         prop_assert!(err < 0.25, "estimate {:?} vs offset {:?}: {:.2}°", e, offset, err);
+    }
+
+    /// A slip of the frame moves the offset by more than a single press may teach: the
+    /// first press of a gripper button after it is refused, the press of the other one
+    /// agreeing with it takes the estimate to the new offset.
+    #[test]
+    fn after_a_slip_of_the_frame_two_agreeing_presses_of_different_buttons_take_the_new_offset(
+        before in (0.0..1.5f64, 0.0..std::f64::consts::TAU),
+        slip in (1.7..2.5f64, 0.0..std::f64::consts::TAU),
+    ) {
+        let cfg = config(GazeRobust::ON);
+        let stage = Stage::looking_at_table();
+        let mut p = Pipeline::from_config(&cfg);
+        let polar = |(m, a): (f64, f64)| [m * a.cos(), m * a.sin()];
+        let old = polar(before);
+        let s = polar(slip);
+        let new = [old[0] + s[0], old[1] + s[1]];
+        let t0 = Instant::from_millis(0);
+        p.on_frame(t0, &ideal(&cfg, &stage));
+        p.robust_mut().drift_mut().observe(old, 1.0, t0);
+        // The corrected gaze still lands on each button (not on a neighbour): those
+        // presses are the user's.
+        let (la, lb) = gripper_looks_land(&cfg, &stage, &p, s);
+        prop_assume!(la == Some(0) && lb == Some(1));
+        let (a, b) = (centre_of(&cfg, &stage, "gripper_open"), centre_of(&cfg, &stage, "gripper_close"));
+        let away = [a[0], (a[1] - 400.0).max(20.0)];
+        let mut t = 0;
+        prop_assert_eq!(look(&mut p, &cfg, &stage, &mut t, a, 1300, new), 1);
+        let e = p.robust().last_drift_deg().unwrap();
+        prop_assert!((e[0] - old[0]).hypot(e[1] - old[1]) < 0.3, "one far press moved it: {:?}", e);
+        look(&mut p, &cfg, &stage, &mut t, away, 600, new);
+        prop_assert_eq!(look(&mut p, &cfg, &stage, &mut t, b, 1300, new), 1);
+        let e = p.robust().last_drift_deg().unwrap();
+        let err = (e[0] - new[0]).hypot(e[1] - new[1]);
+        prop_assert!(err < 0.5, "estimate {:?} vs new offset {:?}: {:.2}°", e, new, err);
     }
 
     /// With the correction on and any estimate within its bound, gaze that stays clear of

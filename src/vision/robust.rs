@@ -26,6 +26,14 @@ const ACTIVATION_WEIGHT: f64 = 0.5;
 /// fresh or aged-out estimate takes the first activation whole (half of it, by weight),
 /// so any offset up to the bound is still learnt from presses alone.
 const ACTIVATION_GATE_DEG: f64 = 1.5;
+/// A slip of the frame moves every residual by the same step, beyond the gate. Two
+/// activations of different buttons whose refused residuals agree within this (degrees)…
+const SLIP_AGREE_DEG: f64 = 1.0;
+/// …within this long of each other are that step, and the estimate takes it whole. A
+/// single far residual is a look at the button's edge or a neighbour's press; two on
+/// different buttons agreeing is the frame (sweep, poor, seed 4: three presses after a 2°
+/// slip agreed within 0.7° with the true offset, and were all refused).
+const SLIP_PAIR_WINDOW: Duration = Duration::from_secs(90);
 /// A recalibration takes a look at the prompted button once the gaze has stayed this long
 /// within `RECAL_STEADY_DEG` of its mean offset from that button…
 const RECAL_FIXATION: Duration = Duration::from_millis(400);
@@ -73,6 +81,10 @@ pub struct Robust {
     /// The recalibration's current look: since, residual sum, samples.
     recal_look: Option<(Instant, [f64; 2], u32)>,
     observations: u64,
+    /// The last refused activation: button, residual, when (a slip needs two agreeing).
+    refused: Option<(usize, [f64; 2], Instant)>,
+    /// Slips taken from agreeing refused activations.
+    slips: u64,
     /// Buttons whose activations and fixations teach the estimate (bit per button).
     learnable: u32,
     /// The buttons a recalibration asks the user to look at, in this order.
@@ -99,6 +111,8 @@ impl Robust {
             fix_start: None,
             recal_look: None,
             observations: 0,
+            refused: None,
+            slips: 0,
             learnable: u32::MAX,
             prompts: None,
         }
@@ -273,7 +287,8 @@ impl Robust {
             }
             return;
         }
-        let learns = |b: usize| b < 32 && self.learnable & (1 << b) != 0;
+        let learnable = self.learnable;
+        let learns = |b: usize| b < 32 && learnable & (1 << b) != 0;
         for z in zones {
             if learns(z.button) && self.rose & (1 << z.button) != 0 {
                 let r = residual(z);
@@ -282,6 +297,9 @@ impl Robust {
                 if near || !self.drift.established(t) {
                     self.drift.observe(r, ACTIVATION_WEIGHT, t);
                     self.observations += 1;
+                    self.refused = None;
+                } else {
+                    self.far_activation(z.button, r, t);
                 }
             }
         }
@@ -297,6 +315,44 @@ impl Robust {
                 }
             }
         }
+    }
+
+    /// An activation whose residual the gate refused: the second on another button that
+    /// agrees with the first is a slip of the frame, taken whole.
+    fn far_activation(&mut self, button: usize, r: [f64; 2], t: Instant) {
+        let e = self.drift.value(t);
+        let pair = self.refused.filter(|&(b, r0, t0)| {
+            b != button
+                && t.saturating_since(t0) <= SLIP_PAIR_WINDOW
+                && (r[0] - r0[0]).hypot(r[1] - r0[1]) <= SLIP_AGREE_DEG
+        });
+        match pair {
+            Some((_, r0, _)) => {
+                let m = [(r[0] + r0[0]) / 2.0, (r[1] + r0[1]) / 2.0];
+                self.drift.observe(m, 1.0, t);
+                self.observations += 2;
+                self.slips += 1;
+                self.refused = None;
+                tracing::debug!(
+                    target: "dgui::drift",
+                    "slip: buttons agree on [{:.2} {:.2}], estimate was [{:.2} {:.2}]",
+                    m[0], m[1], e[0], e[1]
+                );
+            }
+            None => {
+                self.refused = Some((button, r, t));
+                tracing::debug!(
+                    target: "dgui::drift",
+                    "activation of button {button} refused: residual [{:.2} {:.2}], estimate [{:.2} {:.2}]",
+                    r[0], r[1], e[0], e[1]
+                );
+            }
+        }
+    }
+
+    /// Slips of the frame taken from agreeing refused activations.
+    pub fn slips(&self) -> u64 {
+        self.slips
     }
 
     fn filter_full(&self) -> bool {
@@ -350,6 +406,7 @@ impl Robust {
             return false;
         }
         self.drift.start_recalibration(now);
+        self.refused = None;
         self.fix_start = None;
         self.recal_look = None;
         true

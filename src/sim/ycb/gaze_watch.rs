@@ -79,9 +79,19 @@ impl GazeWatch {
                 continue;
             }
             self.stats.activations += 1;
-            if t - self.last_wanted[b] > MEANT_WINDOW_S {
+            let meant = t - self.last_wanted[b] <= MEANT_WINDOW_S;
+            let id = pipeline.interface().buttons.get(b).map(|x| x.id.clone());
+            tracing::debug!(
+                target: "dgui::gaze_watch",
+                "t {t:7.1} {} {} (wanted {:?}, est {:?}, true {:?})",
+                if meant { "activation" } else { "unintended" },
+                id.as_deref().unwrap_or("?"),
+                truth.wanted,
+                pipeline.robust().last_drift_deg(),
+                truth.offset
+            );
+            if !meant {
                 self.stats.unintended += 1;
-                let id = pipeline.interface().buttons.get(b).map(|x| x.id.clone());
                 self.stats
                     .unintended_buttons
                     .push(id.unwrap_or_else(|| b.to_string()));

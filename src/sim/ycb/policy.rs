@@ -124,6 +124,14 @@ const RECAL_LOOK_S: f64 = 1.5;
 const RECAL_GIVE_UP_S: f64 = 15.0;
 /// The user does not ask for another recalibration sooner than this (s).
 const RECAL_AGAIN_S: f64 = 30.0;
+/// The hand still moves this fast (m/s)…
+const UNWANTED_MPS: f64 = 0.01;
+/// …this long after the eye left every arrow (s): the hand moves by itself. A look that
+/// ended stops the motion within the dwell's drain (0.32 s) and the servo's deceleration.
+const UNWANTED_AFTER_S: f64 = 1.0;
+/// A look at an arrow moves the hand its way within this (s): the motion of the look
+/// before has stopped, and this one has started (160 ms).
+const WRONG_WAY_AFTER_S: f64 = 0.6;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Event {
@@ -143,6 +151,12 @@ pub enum Event {
     /// users were told to recalibrate when the robot "did not respond").
     Recalibrate {
         t: f64,
+    },
+    /// The robot did what the user did not ask: the hand moved while they only watched
+    /// it, or the gripper moved on a press of another button.
+    Unwanted {
+        t: f64,
+        what: &'static str,
     },
 }
 
@@ -449,6 +463,16 @@ impl Policy {
                 hold,
                 started,
             } => {
+                let gripper_key = button == self.keys.open || button == self.keys.close;
+                if !gripper_key && (o.width - self.width_at_press).abs() > 0.003 {
+                    // A press of ARM (or RESET, PAUSE) moved the gripper: the look lands
+                    // on a neighbour of the button.
+                    self.width_at_press = o.width;
+                    if let Some(l) = self.unwanted(t, "gripper moved on a press of another button")
+                    {
+                        return l;
+                    }
+                }
                 if o.on == Target::Button(button) && t - o.since >= hold {
                     if std::mem::take(&mut self.then_arm) {
                         return self.press(self.keys.arm, self.deliberate_hold, t);
@@ -465,7 +489,14 @@ impl Policy {
                 }
                 Look::At(Target::Button(button))
             }
-            Sub::Await { since } => self.await_effect(o, since),
+            Sub::Await { since } => {
+                if self.moves_by_itself(o, since) {
+                    if let Some(l) = self.unwanted(t, "hand moves while only watched") {
+                        return l;
+                    }
+                }
+                self.await_effect(o, since)
+            }
             Sub::Recal { k, since } => self.follow_recal(o, k, since),
         }
     }
@@ -494,6 +525,11 @@ impl Policy {
         };
         let rested = still.is_some_and(|s| t - s >= 0.2) && t - entered >= 0.35;
         if !rested {
+            if self.moves_by_itself(o, entered) {
+                if let Some(l) = self.unwanted(t, "hand moves while only watched") {
+                    return l;
+                }
+            }
             return Look::At(Target::Plate);
         }
         // Stuck against the table or a block (after a collision stop and its reset, the
@@ -583,6 +619,23 @@ impl Policy {
         }
     }
 
+    /// Watching the hand, not an arrow, for a while, and it still moves.
+    fn moves_by_itself(&self, o: &Obs, watching_since: f64) -> bool {
+        o.on == Target::Plate
+            && o.t - watching_since.max(o.since) >= UNWANTED_AFTER_S
+            && o.vel.norm() > UNWANTED_MPS
+    }
+
+    /// The robot did something the user did not ask for: it is the gaze, as the paper's
+    /// users were told; ask for a recalibration (if offered, and not just done).
+    fn unwanted(&mut self, t: f64, what: &'static str) -> Option<Look> {
+        if !self.wants_recal(t) {
+            return None;
+        }
+        self.events.push(Event::Unwanted { t, what });
+        Some(self.start_recal(t))
+    }
+
     fn away_from_contact(&self, o: &Obs) -> Option<Arrow> {
         let n = o.pressed.norm();
         if n.is_nan() || n < PRESSED_N {
@@ -613,6 +666,15 @@ impl Policy {
         // or stopped). A person re-arms; if that does not help, toggles pause.
         if on_it && t - o.since > 1.2 && o.vel.norm() < 0.001 {
             return self.stalled(o);
+        }
+        // Looking at the arrow and the hand goes another way: the look lands on a
+        // neighbouring arrow.
+        let speed = o.vel.norm();
+        let along = self.dirs[arrow.axis].dot(&o.vel) * arrow.sign;
+        if on_it && t - o.since > WRONG_WAY_AFTER_S && speed > UNWANTED_MPS && along < 0.5 * speed {
+            if let Some(l) = self.unwanted(t, "hand moves another way than the arrow looked at") {
+                return l;
+            }
         }
         match glance {
             Some(_) => {
@@ -954,5 +1016,73 @@ mod tests {
             first_look(&mut p, Vector3::new(0.0, 0.0, 4.0)),
             Look::At(Target::Button(keys.close))
         );
+    }
+
+    #[test]
+    fn a_robot_that_does_what_was_not_asked_makes_the_user_ask_for_a_recalibration() {
+        let fresh = || {
+            let (p, keys, _) = default_policy(vec![[0.40, 0.03]]);
+            let mut p = p.with_recalibration(Some([keys.open, keys.close, keys.arm]));
+            p.step = Step::Above(0);
+            (p, keys)
+        };
+        let (mut p, keys) = fresh();
+        let right = keys.arrow(0, -1.0).unwrap();
+        // Steps the policy from `from` to `to` s with the hand moving at `vel` and the eye
+        // on `on` since 0; true if the user asked for a recalibration.
+        let asks = |p: &mut Policy, on: Target, vel: Vector3<f64>, from: f64, to: f64| {
+            let mut t = from;
+            while t < to {
+                p.step(&Obs {
+                    t,
+                    tcp: Vector3::new(0.43, -0.10, 0.15),
+                    vel,
+                    width: 0.08,
+                    grasped: false,
+                    blocks: vec![(Vector3::new(0.40, 0.03, 0.01), false)],
+                    on,
+                    since: 0.0,
+                    pressed: Vector3::zeros(),
+                });
+                t += 0.02;
+            }
+            p.take_events()
+                .iter()
+                .any(|e| matches!(e, Event::Recalibrate { .. }))
+        };
+        let up = Vector3::new(0.0, 0.0, 0.05);
+        let watching = |p: &mut Policy, at: f64| {
+            p.sub = Sub::Settle {
+                entered: at,
+                still_since: None,
+            };
+        };
+
+        // Watching the hand: coasting to a stop just after a look at an arrow is expected;
+        // still moving a second later, it moves by itself.
+        watching(&mut p, 0.0);
+        assert!(!asks(&mut p, Target::Plate, up, 0.0, 0.9));
+        assert!(asks(&mut p, Target::Plate, up, 0.9, 1.2));
+        assert!(matches!(p.sub, Sub::Recal { .. }));
+        // Not again at once: the recalibration gets its time.
+        watching(&mut p, 1.2);
+        assert!(!asks(&mut p, Target::Plate, up, 1.2, 6.0));
+
+        // Looking at RIGHT: the hand going right is the look's doing; going up is not.
+        let on_right = Target::Button(right.button);
+        let rightwards = p.dirs[right.axis] * right.sign * 0.05;
+        for (vel, expected) in [(rightwards, false), (up, true)] {
+            let (mut p, _) = fresh();
+            p.sub = Sub::Drive {
+                arrow: right,
+                glance: Some(5.0),
+                started: 0.0,
+            };
+            assert!(
+                !asks(&mut p, on_right, vel, 0.0, 0.5),
+                "the motion before may coast"
+            );
+            assert_eq!(asks(&mut p, on_right, vel, 0.5, 1.0), expected, "{vel:?}");
+        }
     }
 }

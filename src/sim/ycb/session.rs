@@ -512,10 +512,12 @@ fn watch_session(
                 Event::Recalibrate { .. } => {
                     let reply = ask_control(control_socket, "recalibrate");
                     if o.progress {
-                        say!(
-                            o,
-                            "  user: nothing responds; asks for a recalibration: {reply}"
-                        );
+                        say!(o, "  user: asks for a recalibration: {reply}");
+                    }
+                }
+                Event::Unwanted { what, .. } => {
+                    if o.progress {
+                        say!(o, "  user: the robot did not do as asked ({what})");
                     }
                 }
                 Event::GaveUp { block, why, .. } => {

@@ -557,9 +557,15 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
                         say(
                             o,
                             &format!(
-                                "  user: nothing responds; asks for a recalibration: {}",
+                                "  user: asks for a recalibration: {}",
                                 r.unwrap_or_else(|e| e)
                             ),
+                        );
+                    }
+                    Event::Unwanted { what, .. } => {
+                        say(
+                            o,
+                            &format!("  user: the robot did not do as asked ({what})"),
                         );
                     }
                     Event::Step { step, t } if o.verbose => {
