@@ -127,27 +127,40 @@ proptest! {
     }
 
     /// Whatever evidence it is fed (any residual, weight, timing, recalibration), the
-    /// estimate never exceeds its bound.
+    /// estimate never exceeds the recalibration's bound, never moves farther than the
+    /// online bound from the last recalibration's result on online evidence, and so never
+    /// exceeds the online bound before a recalibration has finished.
     #[test]
     fn the_drift_estimate_stays_within_its_bound_for_any_input(
         bound in 0.0..6.0f64,
+        wider in 0.0..4.0f64,
         ops in prop::collection::vec(
-            (0u8..4, -1e6..1e6f64, -1e6..1e6f64, -2.0..3.0f64, 0u64..100_000_000),
+            (0u8..4, prop_oneof![-1e6..1e6f64, -8.0..8.0f64], prop_oneof![-1e6..1e6f64, -8.0..8.0f64], -2.0..3.0f64, 0u64..100_000_000),
             1..60),
     ) {
-        let mut d = DriftEstimator::new(bound, 30.0);
+        let recal_bound = bound + wider;
+        let mut d = DriftEstimator::new(bound, recal_bound, 30.0);
         let mut t = 1_000_000u64;
+        let mut recalibrated = false;
         for (op, x, y, w, dt) in ops {
             t += dt;
             let now = Instant::from_micros(t);
             match op {
                 0 => d.observe([x, y], w, now),
                 1 => d.start_recalibration(now),
-                2 => { d.recal_fixation((x.abs() as usize) % 5, [x, y], now); }
+                2 => recalibrated |= d.recal_fixation((x.abs() as usize) % 5, [x, y], now),
                 _ => d.tick(now),
             }
             let v = d.value(now);
-            prop_assert!(v[0].hypot(v[1]) <= bound + 1e-9, "{:?} > {}", v, bound);
+            let n = v[0].hypot(v[1]);
+            prop_assert!(n <= recal_bound + 1e-9, "{:?} > {}", v, recal_bound);
+            if !recalibrated {
+                prop_assert!(n <= bound + 1e-9, "{:?} > {} with no recalibration", v, bound);
+            }
+            if op == 0 {
+                let a = d.anchor(now);
+                prop_assert!((v[0] - a[0]).hypot(v[1] - a[1]) <= bound + 1e-9, "{:?} from {:?}", v, a);
+            }
         }
     }
 }
@@ -274,6 +287,8 @@ proptest! {
         let old = polar(before);
         let s = polar(slip);
         let new = [old[0] + s[0], old[1] + s[1]];
+        // Beyond the online bound it is the prompted recalibration's.
+        prop_assume!(new[0].hypot(new[1]) <= GazeRobust::ON.drift_bound_deg);
         let t0 = Instant::from_millis(0);
         p.on_frame(t0, &ideal(&cfg, &stage));
         p.robust_mut().drift_mut().observe(old, 1.0, t0);
@@ -401,16 +416,13 @@ fn a_recalibration_re_estimates_the_offset_from_three_buttons_and_presses_nothin
     assert!(err < 0.1, "estimate {e:?} vs {offset:?}");
 }
 
-/// An offset beyond half the spacing of the card's buttons puts every look nearer a
-/// neighbour's centre than the prompted one's; the recalibration attributes each look to
-/// its prompt, so it still finds the offset (up to the bound).
+/// An offset beyond half the spacing of the card's buttons (and beyond the online bound)
+/// puts every look nearer a neighbour's centre than the prompted one's; the recalibration
+/// attributes each look to its prompt, so it still finds the offset (up to its own
+/// bound), and the presses after it keep it there.
 #[test]
 fn a_recalibration_finds_an_offset_that_puts_the_gaze_on_the_neighbouring_button() {
-    // A user profile with a wider bound: the default 3° stays below half the spacing.
-    let cfg = config(GazeRobust {
-        drift_bound_deg: 4.5,
-        ..GazeRobust::ON
-    });
+    let cfg = config(GazeRobust::ON);
     let stage = Stage::looking_at_table();
     let mut p = Pipeline::from_config(&cfg);
     let t0 = Instant::from_millis(0);
@@ -421,12 +433,12 @@ fn a_recalibration_finds_an_offset_that_puts_the_gaze_on_the_neighbouring_button
     let ang = |px| dgui::vision::drift::pixel_angles(&cfg.camera, px);
     let (a, b) = (ang(open), ang(close));
     let spacing = (b[0] - a[0]).hypot(b[1] - a[1]);
-    // 70 % of the way to the neighbour, within the bound.
-    let k = (0.7 * spacing).min(4.4) / spacing;
+    // 70 % of the way to the neighbour, within the recalibration's bound.
+    let k = (0.7 * spacing).min(GazeRobust::ON.recal_bound_deg - 0.1) / spacing;
     let offset = [k * (b[0] - a[0]), k * (b[1] - a[1])];
     assert!(
-        offset[0].hypot(offset[1]) > 0.5 * spacing,
-        "spacing {spacing}°: the offset must pass half of it"
+        offset[0].hypot(offset[1]) > (0.5 * spacing).max(GazeRobust::ON.drift_bound_deg),
+        "spacing {spacing}°: the offset must pass half of it and the online bound"
     );
     assert!(p.recalibrate(Instant::from_millis(20)));
     let mut t = 20;
@@ -444,4 +456,11 @@ fn a_recalibration_finds_an_offset_that_puts_the_gaze_on_the_neighbouring_button
     let e = p.robust().last_drift_deg().unwrap();
     let err = (e[0] - offset[0]).hypot(e[1] - offset[1]);
     assert!(err < 0.1, "estimate {e:?} vs {offset:?}");
+    // A press of OPEN now lands on OPEN and teaches the estimate around the
+    // recalibration's result, not back inside the online bound.
+    let mut t = t;
+    assert_eq!(look(&mut p, &cfg, &stage, &mut t, open, 1300, offset), 1);
+    let e = p.robust().last_drift_deg().unwrap();
+    let err = (e[0] - offset[0]).hypot(e[1] - offset[1]);
+    assert!(err < 0.3, "after a press: estimate {e:?} vs {offset:?}");
 }

@@ -21,8 +21,12 @@ pub struct GazeRobust {
     pub keep_margin_deg: f64,
     /// Online drift correction of the tracker's offset, in the scene camera's angles.
     pub drift: bool,
-    /// The estimate never exceeds this (degrees).
+    /// Online evidence (presses, steady looks) moves the estimate at most this far from
+    /// the last recalibration's result, zero before one (degrees).
     pub drift_bound_deg: f64,
+    /// A prompted recalibration's result, and so the estimate, never exceeds this
+    /// (degrees; at least `drift_bound_deg`).
+    pub recal_bound_deg: f64,
     /// Without fresh evidence for this long the estimate fades back to zero (s).
     pub drift_age_s: f64,
     /// 3D gaze gate: a sample whose vergence depth (`gp3`) lies far beyond the looked-at
@@ -45,6 +49,7 @@ impl GazeRobust {
         keep_margin_deg: 2.5,
         drift: false,
         drift_bound_deg: 3.0,
+        recal_bound_deg: 6.0,
         drift_age_s: 300.0,
         gate3d: false,
         gate3d_factor: 2.0,
@@ -80,11 +85,12 @@ impl GazeRobust {
                 }
             }
         }
-        let ranged: [(&str, &mut f64, f64, f64); 6] = [
+        let ranged: [(&str, &mut f64, f64, f64); 7] = [
             ("saccade_deg", &mut g.saccade_deg, 0.2, 10.0),
             ("take_margin_deg", &mut g.take_margin_deg, 0.0, 5.0),
             ("keep_margin_deg", &mut g.keep_margin_deg, 0.0, 6.0),
             ("drift_bound_deg", &mut g.drift_bound_deg, 0.0, 6.0),
+            ("recal_bound_deg", &mut g.recal_bound_deg, 0.0, 10.0),
             ("drift_age_s", &mut g.drift_age_s, 1.0, 86_400.0),
             // Below 1.2 the vergence noise alone would block looks at the button itself.
             ("gate3d_factor", &mut g.gate3d_factor, 1.2, 20.0),
@@ -115,6 +121,13 @@ impl GazeRobust {
             t.err(
                 "keep_margin_deg",
                 "must be at least take_margin_deg (hysteresis keeps more than it takes)",
+            );
+            ok = false;
+        }
+        if ok && g.recal_bound_deg < g.drift_bound_deg {
+            t.err(
+                "recal_bound_deg",
+                "must be at least drift_bound_deg (a prompted recalibration is trusted at least as far as a press)",
             );
             ok = false;
         }

@@ -7,8 +7,12 @@
 //! for a while (the glasses may have been taken off and put on again).
 //!
 //! Recalibration starts from scratch: the estimate is dropped and the next few fixations
-//! on distinct buttons (attributed to the nearest button centre within a wide radius,
-//! since the offset may be large) are averaged into a new one.
+//! on distinct buttons (attributed to the prompted button within a wide radius, since the
+//! offset may be large) are averaged into a new one. A recalibration has a bound of its
+//! own, wider than the online one: the user was told where to look, so its attribution is
+//! not a guess, and a frame that slipped on the face can sit 5° off (Niehorster et al.
+//! 2020; the poor preset's 2° offset plus a 3° slip). Its result is the anchor the online
+//! evidence then moves around, by at most the online bound.
 
 use dgui_rt::time::{Duration, Instant};
 
@@ -41,7 +45,11 @@ pub const RECAL_SPREAD_DEG: f64 = 2.0;
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct DriftEstimator {
     est: [f64; 2],
+    /// The last recalibration's result (zero before one): online evidence moves the
+    /// estimate at most `bound` from it.
+    anchor: [f64; 2],
     bound: f64,
+    recal_bound: f64,
     age: f64,
     last: Option<Instant>,
     recal: Option<Recal>,
@@ -51,6 +59,7 @@ pub struct DriftEstimator {
 struct Recal {
     since: Instant,
     old: [f64; 2],
+    old_anchor: [f64; 2],
     buttons: [usize; RECAL_BUTTONS],
     sums: [[f64; 2]; RECAL_BUTTONS],
     n: usize,
@@ -74,18 +83,53 @@ fn clamp_norm(v: [f64; 2], bound: f64) -> [f64; 2] {
 }
 
 impl DriftEstimator {
-    pub fn new(bound_deg: f64, age_s: f64) -> Self {
+    /// `bound_deg`: how far online evidence may move the estimate from the last
+    /// recalibration; `recal_bound_deg`: the bound of a recalibration's result, and of the
+    /// estimate altogether (never below `bound_deg`).
+    pub fn new(bound_deg: f64, recal_bound_deg: f64, age_s: f64) -> Self {
+        let bound = if bound_deg.is_nan() {
+            0.0
+        } else {
+            bound_deg.max(0.0)
+        };
+        let recal_bound = if recal_bound_deg.is_nan() {
+            bound
+        } else {
+            recal_bound_deg.max(bound)
+        };
         DriftEstimator {
             est: [0.0; 2],
-            bound: bound_deg.max(0.0),
+            anchor: [0.0; 2],
+            bound,
+            recal_bound,
             age: age_s.max(1e-3),
             last: None,
             recal: None,
         }
     }
 
+    /// The online bound (around the last recalibration's result).
     pub fn bound(&self) -> f64 {
         self.bound
+    }
+
+    /// The bound of a recalibration's result and of the estimate altogether.
+    pub fn recal_bound(&self) -> f64 {
+        self.recal_bound
+    }
+
+    /// The fade of the estimate at `now`: 1 for `age` s after the last evidence, then
+    /// falling with the same time constant.
+    fn fade(&self, now: Instant) -> f64 {
+        let Some(last) = self.last else {
+            return 1.0;
+        };
+        let dt = now.saturating_since(last).as_secs_f64();
+        if dt <= self.age {
+            1.0
+        } else {
+            (-(dt - self.age) / self.age).exp()
+        }
     }
 
     /// Evidence arrived within the age: the estimate is established, not a default.
@@ -97,37 +141,41 @@ impl DriftEstimator {
     /// The estimate at `now` (degrees): constant for `age` s after the last evidence, then
     /// fading with the same time constant.
     pub fn value(&self, now: Instant) -> [f64; 2] {
-        let Some(last) = self.last else {
-            return self.est;
-        };
-        let dt = now.saturating_since(last).as_secs_f64();
-        if dt <= self.age {
-            return self.est;
-        }
-        let k = (-(dt - self.age) / self.age).exp();
+        let k = self.fade(now);
         [self.est[0] * k, self.est[1] * k]
     }
 
+    /// The last recalibration's result at `now` (fading with the estimate).
+    pub fn anchor(&self, now: Instant) -> [f64; 2] {
+        let k = self.fade(now);
+        [self.anchor[0] * k, self.anchor[1] * k]
+    }
+
     /// Evidence: the gaze (uncorrected) was `residual` degrees off a point the user looked
-    /// at; `weight` in (0, 1] is how far the estimate moves toward it.
+    /// at; `weight` in (0, 1] is how far the estimate moves toward it, and never farther
+    /// than the online bound from the last recalibration's result.
     pub fn observe(&mut self, residual: [f64; 2], weight: f64, now: Instant) {
         if !(residual[0].is_finite() && residual[1].is_finite() && weight.is_finite()) {
             return;
         }
         let w = weight.clamp(0.0, 1.0);
         let e = self.value(now);
-        self.est = clamp_norm(
+        let a = self.anchor(now);
+        let moved = clamp_norm(
             [
-                e[0] + w * (residual[0] - e[0]),
-                e[1] + w * (residual[1] - e[1]),
+                e[0] + w * (residual[0] - e[0]) - a[0],
+                e[1] + w * (residual[1] - e[1]) - a[1],
             ],
             self.bound,
         );
+        self.est = clamp_norm([a[0] + moved[0], a[1] + moved[1]], self.recal_bound);
+        self.anchor = a;
         self.last = Some(now);
     }
 
     pub fn reset(&mut self) {
         self.est = [0.0; 2];
+        self.anchor = [0.0; 2];
         self.last = None;
         self.recal = None;
     }
@@ -135,11 +183,14 @@ impl DriftEstimator {
     /// Start a recalibration: until it ends the estimate is zero and fixations feed it.
     pub fn start_recalibration(&mut self, now: Instant) {
         let old = self.value(now);
+        let old_anchor = self.anchor(now);
         self.est = [0.0; 2];
+        self.anchor = [0.0; 2];
         self.last = Some(now);
         self.recal = Some(Recal {
             since: now,
             old,
+            old_anchor,
             buttons: [usize::MAX; RECAL_BUTTONS],
             sums: [[0.0; 2]; RECAL_BUTTONS],
             n: 0,
@@ -163,8 +214,7 @@ impl DriftEstimator {
             return false;
         };
         if now.saturating_since(r.since) > RECAL_TIMEOUT {
-            self.est = clamp_norm(r.old, self.bound);
-            self.recal = None;
+            self.restore(r, now);
             return false;
         }
         if !(residual[0].is_finite() && residual[1].is_finite()) {
@@ -192,7 +242,8 @@ impl DriftEstimator {
                 .sums
                 .iter()
                 .fold([0.0; 2], |a, v| [a[0] + v[0], a[1] + v[1]]);
-            self.est = clamp_norm([s[0] * k, s[1] * k], self.bound);
+            self.est = clamp_norm([s[0] * k, s[1] * k], self.recal_bound);
+            self.anchor = self.est;
             self.last = Some(now);
             self.recal = None;
             return true;
@@ -205,11 +256,17 @@ impl DriftEstimator {
     pub fn tick(&mut self, now: Instant) {
         if let Some(r) = self.recal {
             if now.saturating_since(r.since) > RECAL_TIMEOUT {
-                self.est = clamp_norm(r.old, self.bound);
-                self.last = Some(now);
-                self.recal = None;
+                self.restore(r, now);
             }
         }
+    }
+
+    /// A recalibration that did not finish: back to the estimate before it.
+    fn restore(&mut self, r: Recal, now: Instant) {
+        self.est = clamp_norm(r.old, self.recal_bound);
+        self.anchor = clamp_norm(r.old_anchor, self.recal_bound);
+        self.last = Some(now);
+        self.recal = None;
     }
 }
 
@@ -228,7 +285,7 @@ mod tests {
     #[test]
     fn recalibration_averages_three_buttons_from_scratch() {
         let t0 = Instant::from_micros(1_000_000);
-        let mut d = DriftEstimator::new(3.0, 300.0);
+        let mut d = DriftEstimator::new(3.0, 6.0, 300.0);
         d.observe([-2.0, 0.0], 1.0, t0);
         d.start_recalibration(t0);
         assert_eq!(d.value(t0), [0.0, 0.0]);

@@ -44,8 +44,9 @@ const RECAL_FIXATION: Duration = Duration::from_millis(400);
 const RECAL_STEADY_DEG: f64 = 2.0;
 /// The user needs this long to hear the prompt and move the eyes (s).
 const RECAL_REACTION: Duration = Duration::from_millis(500);
-/// …on the prompted button, if its centre is within the bound plus this (degrees).
-const RECAL_RADIUS_EXTRA_DEG: f64 = 4.0;
+/// …on the prompted button, if its centre is within the recalibration's bound plus this
+/// (degrees).
+const RECAL_RADIUS_EXTRA_DEG: f64 = 1.0;
 /// Gaze lost for at most this long during a look at a button is a blink or a burst of
 /// lost samples, not the eye leaving: the dwell is held rather than drained. Blinks last
 /// 100–400 ms (most near 150 ms); Tobii's own fixation filter fills gaps up to 75 ms.
@@ -96,7 +97,7 @@ impl Robust {
         Robust {
             cfg: *cfg,
             filter: FixationFilter::new(cfg.window, deg_px(cam, cfg.saccade_deg)),
-            drift: DriftEstimator::new(cfg.drift_bound_deg, cfg.drift_age_s),
+            drift: DriftEstimator::new(cfg.drift_bound_deg, cfg.recal_bound_deg, cfg.drift_age_s),
             margins: Margins::all(
                 deg_px(cam, cfg.take_margin_deg),
                 deg_px(cam, cfg.keep_margin_deg),
@@ -257,7 +258,7 @@ impl Robust {
                 return;
             }
             let r = residual(z);
-            if r[0].hypot(r[1]) > self.drift.bound() + RECAL_RADIUS_EXTRA_DEG {
+            if r[0].hypot(r[1]) > self.drift.recal_bound() + RECAL_RADIUS_EXTRA_DEG {
                 self.recal_look = None;
                 return;
             }

@@ -180,7 +180,7 @@ pub fn append_user_gaze(config: &Path, g: &crate::interface::GazeRobust) -> anyh
          [profile.gaze]\n\
          filter = {}\nsaccade_deg = {}\nwindow = {}\n\
          capture = {}\ntake_margin_deg = {}\nkeep_margin_deg = {}\n\
-         drift = {}\ndrift_bound_deg = {}\ndrift_age_s = {}\n\
+         drift = {}\ndrift_bound_deg = {}\nrecal_bound_deg = {}\ndrift_age_s = {}\n\
          gate3d = {}\ngate3d_factor = {}\n",
         g.filter,
         g.saccade_deg,
@@ -190,6 +190,7 @@ pub fn append_user_gaze(config: &Path, g: &crate::interface::GazeRobust) -> anyh
         g.keep_margin_deg,
         g.drift,
         g.drift_bound_deg,
+        g.recal_bound_deg,
         g.drift_age_s,
         g.gate3d,
         g.gate3d_factor

@@ -151,6 +151,8 @@ mod tests {
             on,
             since,
             pressed: Vector3::zeros(),
+            paused: None,
+            clicks: None,
         }
     }
 

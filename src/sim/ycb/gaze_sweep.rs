@@ -177,7 +177,7 @@ pub fn run(a: SweepArgs) -> anyhow::Result<ExitCode> {
 fn print_table(a: &SweepArgs, runs: &[Run]) {
     println!();
     println!(
-        "  preset   robust  runs  score           median time  re-arms  unintended/session  drift err mean  30 s after slip (≤0.5°)"
+        "  preset   robust  runs  score           median time  re-arms  recal  unintended/session  drift err mean  30 s after slip (≤0.5°)"
     );
     for &p in &a.presets {
         for robust in [false, true] {
@@ -192,6 +192,11 @@ fn print_table(a: &SweepArgs, runs: &[Run]) {
             let score = mean_sd(&rs.iter().map(|r| r.r.score as f64).collect::<Vec<_>>());
             let t = median(rs.iter().map(|r| r.r.total_s).collect());
             let re = mean_sd(&rs.iter().map(|r| r.r.rearms as f64).collect::<Vec<_>>());
+            let rc = mean_sd(
+                &rs.iter()
+                    .map(|r| r.g.recalibrations as f64)
+                    .collect::<Vec<_>>(),
+            );
             let un = mean_sd(&rs.iter().map(|r| r.g.unintended as f64).collect::<Vec<_>>());
             let un_max = rs.iter().map(|r| r.g.unintended).max().unwrap_or(0);
             let de = mean_sd(
@@ -214,13 +219,14 @@ fn print_table(a: &SweepArgs, runs: &[Run]) {
                 )
             };
             println!(
-                "  {:<8} {:<6}  {:>4}  {:<15} {:>9}    {:<7}  {:<18}  {:<14}  {}",
+                "  {:<8} {:<6}  {:>4}  {:<15} {:>9}    {:<7}  {:<5}  {:<18}  {:<14}  {}",
                 p.name(),
                 if robust { "on" } else { "off" },
                 rs.len(),
                 format!("{} /{max}", pm(score)),
                 t.map_or("-".into(), |t| format!("{t:.0} s")),
                 pm(re),
+                rc.map_or("-".into(), |(m, _)| format!("{m:.1}")),
                 format!("{} (max {un_max})", pm(un)),
                 de.map_or("-".into(), |(m, s)| format!("{m:.2} ± {s:.2}°")),
                 after_s

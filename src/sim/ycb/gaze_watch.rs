@@ -67,7 +67,8 @@ impl Default for GazeWatch {
 
 impl GazeWatch {
     /// Once per simulated millisecond after the vision side ran; `t` session-elapsed s.
-    pub fn step(&mut self, t: f64, pipeline: &mut Pipeline, truth: &GazeTruth) {
+    /// Returns the buttons that fired since the last call (bit per button index).
+    pub fn step(&mut self, t: f64, pipeline: &mut Pipeline, truth: &GazeTruth) -> u32 {
         for b in truth.wanted.iter().flatten() {
             if *b < MAX_BUTTONS {
                 self.last_wanted[*b] = t;
@@ -127,6 +128,7 @@ impl GazeWatch {
                 }
             }
         }
+        rose
     }
 
     /// The user asked for a recalibration.

@@ -31,7 +31,16 @@ pub struct Obs {
     /// The force the hand is pressed with by what it touches (N, base frame, pointing
     /// away from it): a person sees the hand squashed against the table or a block.
     pub pressed: Vector3<f64>,
+    /// The controller's "paused" cue as heard, when the session passes its cues on.
+    pub paused: Option<bool>,
+    /// The buttons whose activation cue was heard since the last observation (bit per
+    /// button), when the session passes its cues on.
+    pub clicks: Option<u32>,
 }
+
+/// A user who hears the activation cues holds a button until its click, up to this long
+/// past the planned hold (s).
+const CLICK_PATIENCE_S: f64 = 1.5;
 
 /// Pressed this hard, the hand is stuck against something (the software stop is at
 /// 30 N, and a retreat lasts while it stays above 20 N); a held block weighs under 5 N.
@@ -221,6 +230,11 @@ pub struct Policy {
     last_recal: f64,
     /// Rounds of three unanswered presses (what the next round tries).
     press_rounds: u32,
+    /// The pause cue at the last step, and the button of the last press.
+    heard_paused: Option<bool>,
+    last_press: Option<usize>,
+    /// PAUSE presses since the pause cue that did not resume.
+    unpause_tries: u32,
     events: Vec<Event>,
     /// Print every change of what the user is doing (DGUI_YCB_TRACE=1).
     pub trace: bool,
@@ -261,6 +275,9 @@ impl Policy {
             recal: None,
             last_recal: f64::MIN,
             press_rounds: 0,
+            heard_paused: None,
+            last_press: None,
+            unpause_tries: 0,
             events: vec![Event::Step {
                 step: Step::Arm,
                 t: 0.0,
@@ -420,6 +437,16 @@ impl Policy {
 
     fn decide(&mut self, o: &Obs) -> Look {
         let t = o.t;
+        let turned_paused = self.heard_paused == Some(false) && o.paused == Some(true);
+        self.heard_paused = o.paused;
+        if o.paused != Some(true) {
+            self.unpause_tries = 0;
+        }
+        if turned_paused && self.last_press != Some(self.keys.pause) {
+            if let Some(l) = self.unwanted(t, "paused on a look at another button") {
+                return l;
+            }
+        }
         if let Some(i) = self.step.block() {
             if t - self.block_start > self.tune.block_budget && !matches!(self.step, Step::Open(_))
             {
@@ -463,6 +490,14 @@ impl Policy {
                 hold,
                 started,
             } => {
+                let clicked = o.clicks.map(|c| button < 32 && c & (1 << button) != 0);
+                let others = o.clicks.unwrap_or(0) & self.card_mask() & !(1u32 << button.min(31));
+                if others != 0 {
+                    // Another card button clicked during the press: the look lands on it.
+                    if let Some(l) = self.unwanted(t, "another button clicked on a press") {
+                        return l;
+                    }
+                }
                 let gripper_key = button == self.keys.open || button == self.keys.close;
                 if !gripper_key && (o.width - self.width_at_press).abs() > 0.003 {
                     // A press of ARM (or RESET, PAUSE) moved the gripper: the look lands
@@ -473,7 +508,14 @@ impl Policy {
                         return l;
                     }
                 }
-                if o.on == Target::Button(button) && t - o.since >= hold {
+                // Held long enough: as planned, or, hearing the cues, once it clicked (or
+                // it never does, with some patience).
+                let held = o.on == Target::Button(button) && t - o.since >= hold;
+                let done = match clicked {
+                    None => held,
+                    Some(c) => c || (held && t - o.since >= hold + CLICK_PATIENCE_S),
+                };
+                if done {
                     if std::mem::take(&mut self.then_arm) {
                         return self.press(self.keys.arm, self.deliberate_hold, t);
                     }
@@ -503,6 +545,7 @@ impl Policy {
 
     fn press(&mut self, button: usize, hold: f64, t: f64) -> Look {
         self.presses += 1;
+        self.last_press = Some(button);
         self.sub = Sub::Press {
             button,
             hold,
@@ -542,6 +585,12 @@ impl Policy {
                 started: t,
             };
             return Look::Glance(Target::Button(arrow.button), BACK_AWAY_S);
+        }
+        if o.paused == Some(true) && self.unpause_tries < 2 && self.step != Step::Done {
+            // The pause cue was heard: resume first. Twice without effect, the look
+            // misses PAUSE too: on as if not heard (the rounds end in a recalibration).
+            self.unpause_tries += 1;
+            return self.press(self.keys.pause, self.discrete_hold, t);
         }
         match self.step {
             Step::Done => Look::At(Target::Plate),
@@ -617,6 +666,22 @@ impl Policy {
                 }
             }
         }
+    }
+
+    /// The card's buttons (bit per button index).
+    fn card_mask(&self) -> u32 {
+        let k = &self.keys;
+        [
+            Some(k.open),
+            Some(k.close),
+            Some(k.arm),
+            Some(k.pause),
+            k.reset,
+        ]
+        .into_iter()
+        .flatten()
+        .filter(|&b| b < 32)
+        .fold(0, |m, b| m | 1 << b)
     }
 
     /// Watching the hand, not an arrow, for a while, and it still moves.
@@ -891,6 +956,8 @@ mod tests {
                 on: on.0,
                 since: on.1,
                 pressed: Vector3::zeros(),
+                paused: None,
+                clicks: None,
             };
             match p.step(&o) {
                 Look::At(x) => eye.want(x, t),
@@ -935,6 +1002,8 @@ mod tests {
             on: Target::Plate,
             since: 0.0,
             pressed: Vector3::zeros(),
+            paused: None,
+            clicks: None,
         };
         p.retries = 1;
         p.step = Step::Close(0);
@@ -990,6 +1059,8 @@ mod tests {
             on: Target::Plate,
             since: 0.0,
             pressed,
+            paused: None,
+            clicks: None,
         };
         let first_look = |p: &mut Policy, pressed: Vector3<f64>| {
             p.sub = Sub::Settle {
@@ -1028,9 +1099,15 @@ mod tests {
         };
         let (mut p, keys) = fresh();
         let right = keys.arrow(0, -1.0).unwrap();
-        // Steps the policy from `from` to `to` s with the hand moving at `vel` and the eye
-        // on `on` since 0; true if the user asked for a recalibration.
-        let asks = |p: &mut Policy, on: Target, vel: Vector3<f64>, from: f64, to: f64| {
+        // Steps the policy from `from` to `to` s with the hand moving at `vel`, the eye on
+        // `on` since 0 and the pause cue `paused`; true if the user asked for a
+        // recalibration.
+        let asks_heard = |p: &mut Policy,
+                          on: Target,
+                          vel: Vector3<f64>,
+                          paused: Option<bool>,
+                          from: f64,
+                          to: f64| {
             let mut t = from;
             while t < to {
                 p.step(&Obs {
@@ -1043,12 +1120,17 @@ mod tests {
                     on,
                     since: 0.0,
                     pressed: Vector3::zeros(),
+                    paused,
+                    clicks: None,
                 });
                 t += 0.02;
             }
             p.take_events()
                 .iter()
                 .any(|e| matches!(e, Event::Recalibrate { .. }))
+        };
+        let asks = |p: &mut Policy, on: Target, vel: Vector3<f64>, from: f64, to: f64| {
+            asks_heard(p, on, vel, None, from, to)
         };
         let up = Vector3::new(0.0, 0.0, 0.05);
         let watching = |p: &mut Policy, at: f64| {
@@ -1084,5 +1166,75 @@ mod tests {
             );
             assert_eq!(asks(&mut p, on_right, vel, 0.5, 1.0), expected, "{vel:?}");
         }
+
+        // The pause cue after a look at another button: the look landed on PAUSE.
+        let still = Vector3::zeros();
+        let (mut p, _) = fresh();
+        watching(&mut p, 0.0);
+        assert!(!asks_heard(
+            &mut p,
+            Target::Plate,
+            still,
+            Some(false),
+            0.0,
+            0.1
+        ));
+        assert!(asks_heard(
+            &mut p,
+            Target::Plate,
+            still,
+            Some(true),
+            0.1,
+            0.2
+        ));
+    }
+
+    #[test]
+    fn a_user_who_hears_the_clicks_holds_until_the_press_clicks_and_knows_a_wrong_click() {
+        let (p, keys, _) = default_policy(vec![[0.40, 0.03]]);
+        let mut p = p.with_recalibration(Some([keys.open, keys.close, keys.arm]));
+        let obs = |t: f64, clicks: u32| Obs {
+            t,
+            tcp: Vector3::new(0.40, 0.03, 0.012),
+            vel: Vector3::zeros(),
+            width: 0.08,
+            grasped: false,
+            blocks: vec![(Vector3::new(0.40, 0.03, 0.01), false)],
+            on: Target::Button(keys.close),
+            since: 0.0,
+            pressed: Vector3::zeros(),
+            paused: Some(false),
+            clicks: Some(clicks),
+        };
+        let pressing = |p: &mut Policy| {
+            p.step = Step::Close(0);
+            p.sub = Sub::Press {
+                button: keys.close,
+                hold: 1.1,
+                started: 0.0,
+            };
+        };
+        pressing(&mut p);
+        let mut t = 0.0;
+        // No click yet: still on CLOSE past the planned hold…
+        while t < 2.0 {
+            assert_eq!(
+                p.step(&obs(t, 0)),
+                Look::At(Target::Button(keys.close)),
+                "t {t}"
+            );
+            t += 0.02;
+        }
+        // …until it clicks.
+        assert_eq!(p.step(&obs(t, 1 << keys.close)), Look::At(Target::Plate));
+        assert!(matches!(p.sub, Sub::Await { .. }));
+        // PAUSE clicked while pressing CLOSE: the look lands on PAUSE.
+        pressing(&mut p);
+        p.take_events();
+        p.step(&obs(3.0, 1 << keys.pause));
+        assert!(p
+            .take_events()
+            .iter()
+            .any(|e| matches!(e, Event::Recalibrate { .. })));
     }
 }

@@ -5,7 +5,7 @@
 //! through the glasses, the vision pipeline and the dwell logic, as for a person.
 
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -42,6 +42,28 @@ pub struct UserShared {
     pub env_presses: Mutex<Vec<f64>>,
     /// The error model's truth and the buttons the task wants (for the sweep).
     pub truth: Mutex<super::gaze_watch::GazeTruth>,
+    /// The controller's pause cue as the user hears it (`HEARD_*`). Sessions that do not
+    /// pass it on leave it unknown, and the user does without.
+    pub heard: AtomicU8,
+    /// Buttons whose activation cue played and the user has not yet taken in (bit per
+    /// button), when `HEARD_*` is passed on.
+    pub clicks: AtomicU32,
+}
+
+/// `UserShared::heard`: no cue passed on.
+pub const HEARD_NOTHING: u8 = 0;
+/// `UserShared::heard`: not paused.
+pub const HEARD_NOT_PAUSED: u8 = 1;
+/// `UserShared::heard`: the "paused" cue.
+pub const HEARD_PAUSED: u8 = 2;
+
+/// The cue a user hears for a controller mode.
+pub fn heard_for(mode: dgui_rt::mode::Mode) -> u8 {
+    if mode == dgui_rt::mode::Mode::Paused {
+        HEARD_PAUSED
+    } else {
+        HEARD_NOT_PAUSED
+    }
 }
 
 const KEEP: usize = 64;
@@ -218,6 +240,14 @@ impl SyntheticUser {
                 w.external_wrench[1],
                 w.external_wrench[2],
             ),
+            paused: match self.shared.heard.load(Ordering::Relaxed) {
+                HEARD_NOTHING => None,
+                h => Some(h == HEARD_PAUSED),
+            },
+            clicks: match self.shared.heard.load(Ordering::Relaxed) {
+                HEARD_NOTHING => None,
+                _ => Some(self.shared.clicks.swap(0, Ordering::Relaxed)),
+            },
         }
     }
 }

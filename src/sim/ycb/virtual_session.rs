@@ -402,7 +402,13 @@ fn run_in(o: &SessionOptions, dir: &Path) -> anyhow::Result<VirtualRun> {
 
         if go {
             let truth = shared.truth.lock().unwrap_or_else(|e| e.into_inner());
-            gaze_watch.step(k as f64 * 1e-3, &mut vision.pipeline, &truth);
+            let fired = gaze_watch.step(k as f64 * 1e-3, &mut vision.pipeline, &truth);
+            // The cues the appliance plays: the user hears a pause and each button's
+            // activation.
+            shared
+                .heard
+                .store(super::user::heard_for(exec.mode()), Ordering::Relaxed);
+            shared.clicks.fetch_or(fired, Ordering::Relaxed);
             if k.is_multiple_of(500) {
                 tracing::debug!(target: "dgui::gaze_watch", "t {:7.1} mode {:?}", k as f64 * 1e-3, exec.mode());
             }
