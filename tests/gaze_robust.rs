@@ -458,7 +458,6 @@ fn a_recalibration_finds_an_offset_that_puts_the_gaze_on_the_neighbouring_button
     assert!(err < 0.1, "estimate {e:?} vs {offset:?}");
     // A press of OPEN now lands on OPEN and teaches the estimate around the
     // recalibration's result, not back inside the online bound.
-    let mut t = t;
     assert_eq!(look(&mut p, &cfg, &stage, &mut t, open, 1300, offset), 1);
     let e = p.robust().last_drift_deg().unwrap();
     let err = (e[0] - offset[0]).hypot(e[1] - offset[1]);
