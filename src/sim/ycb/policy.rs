@@ -138,6 +138,9 @@ const UNWANTED_MPS: f64 = 0.01;
 /// …this long after the eye left every arrow (s): the hand moves by itself. A look that
 /// ended stops the motion within the dwell's drain (0.32 s) and the servo's deceleration.
 const UNWANTED_AFTER_S: f64 = 1.0;
+/// A motion's start click this long after the eye left every arrow is not that look's
+/// (it fires 160 ms after the gaze arrives, plus the pipeline's lag) (s).
+const CLICK_AFTER_S: f64 = 0.6;
 /// A look at an arrow moves the hand its way within this (s): the motion of the look
 /// before has stopped, and this one has started (160 ms).
 const WRONG_WAY_AFTER_S: f64 = 0.6;
@@ -443,7 +446,7 @@ impl Policy {
             self.unpause_tries = 0;
         }
         if turned_paused && self.last_press != Some(self.keys.pause) {
-            if let Some(l) = self.unwanted(t, "paused on a look at another button") {
+            if let Some(l) = self.unwanted(o, "paused on a look at another button") {
                 return l;
             }
         }
@@ -494,7 +497,7 @@ impl Policy {
                 let others = o.clicks.unwrap_or(0) & self.card_mask() & !(1u32 << button.min(31));
                 if others != 0 {
                     // Another card button clicked during the press: the look lands on it.
-                    if let Some(l) = self.unwanted(t, "another button clicked on a press") {
+                    if let Some(l) = self.unwanted(o, "another button clicked on a press") {
                         return l;
                     }
                 }
@@ -503,7 +506,7 @@ impl Policy {
                     // A press of ARM (or RESET, PAUSE) moved the gripper: the look lands
                     // on a neighbour of the button.
                     self.width_at_press = o.width;
-                    if let Some(l) = self.unwanted(t, "gripper moved on a press of another button")
+                    if let Some(l) = self.unwanted(o, "gripper moved on a press of another button")
                     {
                         return l;
                     }
@@ -533,7 +536,7 @@ impl Policy {
             }
             Sub::Await { since } => {
                 if self.moves_by_itself(o, since) {
-                    if let Some(l) = self.unwanted(t, "hand moves while only watched") {
+                    if let Some(l) = self.unwanted(o, "hand moves while only watched") {
                         return l;
                     }
                 }
@@ -569,7 +572,7 @@ impl Policy {
         let rested = still.is_some_and(|s| t - s >= 0.2) && t - entered >= 0.35;
         if !rested {
             if self.moves_by_itself(o, entered) {
-                if let Some(l) = self.unwanted(t, "hand moves while only watched") {
+                if let Some(l) = self.unwanted(o, "hand moves while only watched") {
                     return l;
                 }
             }
@@ -684,20 +687,40 @@ impl Policy {
         .fold(0, |m, b| m | 1 << b)
     }
 
-    /// Watching the hand, not an arrow, for a while, and it still moves.
+    /// Watching the hand, not an arrow, for a while, and it still moves — or, hearing
+    /// the cues, a motion's start click comes.
     fn moves_by_itself(&self, o: &Obs, watching_since: f64) -> bool {
-        o.on == Target::Plate
-            && o.t - watching_since.max(o.since) >= UNWANTED_AFTER_S
-            && o.vel.norm() > UNWANTED_MPS
+        let watching = o.on == Target::Plate;
+        let for_s = o.t - watching_since.max(o.since);
+        let arrows = self
+            .keys
+            .arrows
+            .iter()
+            .filter(|a| a.button < 32)
+            .fold(0u32, |m, a| m | 1 << a.button);
+        let clicked = o.clicks.is_some_and(|c| c & arrows != 0);
+        watching
+            && ((for_s >= UNWANTED_AFTER_S && o.vel.norm() > UNWANTED_MPS)
+                || (for_s >= CLICK_AFTER_S && clicked))
     }
 
     /// The robot did something the user did not ask for: it is the gaze, as the paper's
     /// users were told; ask for a recalibration (if offered, and not just done).
-    fn unwanted(&mut self, t: f64, what: &'static str) -> Option<Look> {
+    fn unwanted(&mut self, o: &Obs, what: &'static str) -> Option<Look> {
+        let t = o.t;
         if !self.wants_recal(t) {
             return None;
         }
         self.events.push(Event::Unwanted { t, what });
+        // Whatever moved the hand may have moved it off the block or the square: check
+        // the position again before the grasp or the release.
+        match self.step {
+            Step::Close(i) => self.go(Step::Descend(i), t),
+            Step::Open(i) if o.blocks.get(i).is_some_and(|b| b.1) => {
+                self.go(Step::DescendPlace(i), t)
+            }
+            _ => {}
+        }
         Some(self.start_recal(t))
     }
 
@@ -737,7 +760,7 @@ impl Policy {
         let speed = o.vel.norm();
         let along = self.dirs[arrow.axis].dot(&o.vel) * arrow.sign;
         if on_it && t - o.since > WRONG_WAY_AFTER_S && speed > UNWANTED_MPS && along < 0.5 * speed {
-            if let Some(l) = self.unwanted(t, "hand moves another way than the arrow looked at") {
+            if let Some(l) = self.unwanted(o, "hand moves another way than the arrow looked at") {
                 return l;
             }
         }
