@@ -309,12 +309,12 @@ proptest! {
         prop_assert!(err < 0.5, "estimate {:?} vs new offset {:?}: {:.2}°", e, new, err);
     }
 
-    /// With the correction on and any estimate within its bound, gaze that stays clear of
-    /// every zone by the bound plus the margins never activates a button, moves the arm or
-    /// fires an action.
+    /// With the correction on and any estimate within its bounds (up to a recalibration's),
+    /// gaze that stays clear of every zone by the estimate's shift plus the margins never
+    /// activates a button, moves the arm or fires an action.
     #[test]
     fn with_correction_on_a_look_at_empty_space_never_presses(
-        est in (0.0..3.0f64, 0.0..std::f64::consts::TAU),
+        est in (0.0..GazeRobust::ON.recal_bound_deg, 0.0..std::f64::consts::TAU),
         walk in prop::collection::vec((0.0..1920.0f64, 0.0..1080.0f64), 1..40),
         table in any::<bool>(),
     ) {
@@ -323,11 +323,18 @@ proptest! {
         let mut p = Pipeline::from_config(&cfg);
         let t0 = Instant::from_millis(0);
         p.on_frame(t0, &ideal(&cfg, &stage));
-        p.robust_mut().drift_mut().observe([est.0 * est.1.cos(), est.0 * est.1.sin()], 1.0, t0);
+        // Set as a finished recalibration sets it: beyond the online bound too.
+        let v = [est.0 * est.1.cos(), est.0 * est.1.sin()];
+        let d = p.robust_mut().drift_mut();
+        d.start_recalibration(t0);
+        for b in 0..3 {
+            d.recal_fixation(b, v, t0);
+        }
+        prop_assert!(!d.recalibrating());
         let g = GazeRobust::ON;
         let deg = |d: f64| cfg.camera.fx * d.to_radians().tan();
-        // The bound's shift is largest at the image edge; 1.3 covers the lens's stretch.
-        let reach = 1.3 * deg(g.drift_bound_deg) + deg(g.keep_margin_deg) + deg(g.saccade_deg);
+        // The shift is largest at the image edge; 1.3 covers the lens's stretch.
+        let reach = 1.3 * deg(est.0) + deg(g.keep_margin_deg) + deg(g.saccade_deg);
         let det = ideal(&cfg, &stage);
         let mut t = 0;
         for &(x, y) in &walk {
@@ -375,6 +382,15 @@ fn the_profile_reads_and_checks_its_gaze_table() {
         "{e}"
     );
     assert!(e.contains("keep_margn_deg"), "{e}");
+    // A recalibration is trusted at least as far as a press.
+    let e = Profile::from_toml_str(
+        "u.toml",
+        "[profile]\n[profile.gaze]\ndrift = true\nrecal_bound_deg = 2\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("profile.gaze.recal_bound_deg"), "{e}");
+    assert!(e.contains("at least drift_bound_deg"), "{e}");
 }
 
 #[test]

@@ -601,6 +601,13 @@ impl Policy {
                 self.width_at_press = o.width;
                 self.press(self.keys.arm, self.deliberate_hold, t)
             }
+            // Already held (a press the user did not see take, before a surprise):
+            // pressing CLOSE again would change nothing, forever.
+            Step::Close(i) if o.grasped && o.blocks.get(i).is_some_and(|b| b.1) => {
+                self.retries = 0;
+                self.go(Step::Lift(i, true), t);
+                Look::At(Target::Plate)
+            }
             Step::Close(_) => {
                 self.width_at_press = o.width;
                 self.press(self.keys.close, self.discrete_hold, t)
@@ -715,7 +722,7 @@ impl Policy {
         // Whatever moved the hand may have moved it off the block or the square: check
         // the position again before the grasp or the release.
         match self.step {
-            Step::Close(i) => self.go(Step::Descend(i), t),
+            Step::Close(i) if !o.grasped => self.go(Step::Descend(i), t),
             Step::Open(i) if o.blocks.get(i).is_some_and(|b| b.1) => {
                 self.go(Step::DescendPlace(i), t)
             }
