@@ -388,11 +388,12 @@ mod drift_tests {
         let v = VisionHealth::new();
         let reply = serde_json::to_value(StatusReply::new(&Snapshot::read(&h, &v))).unwrap();
         assert_eq!(reply["gaze_drift"]["enabled"], false);
-        v.drift.set(Some([0.6, -0.8]), false, 7);
+        v.drift.set(Some([0.6, -0.8]), false, 7, 2);
         let reply = serde_json::to_value(StatusReply::new(&Snapshot::read(&h, &v))).unwrap();
         let d = &reply["gaze_drift"];
         assert_eq!(d["enabled"], true);
         assert_eq!(d["observations"], 7);
+        assert_eq!(d["slips"], 2);
         assert!(
             (d["magnitude_deg"].as_f64().unwrap() - 1.0).abs() < 1e-12,
             "{d}"

@@ -12,6 +12,7 @@ pub struct DriftHealth {
     x_bits: AtomicU64,
     y_bits: AtomicU64,
     observations: AtomicU64,
+    slips: AtomicU64,
 }
 
 /// `gaze_drift` in the status reply: the tracker offset the correction removes, in the
@@ -24,16 +25,25 @@ pub struct DriftReply {
     pub y_deg: f64,
     pub magnitude_deg: f64,
     pub observations: u64,
+    /// Slips of the frame followed from agreeing presses (no recalibration asked).
+    pub slips: u64,
 }
 
 impl DriftHealth {
-    pub fn set(&self, estimate: Option<[f64; 2]>, recalibrating: bool, observations: u64) {
+    pub fn set(
+        &self,
+        estimate: Option<[f64; 2]>,
+        recalibrating: bool,
+        observations: u64,
+        slips: u64,
+    ) {
         let [x, y] = estimate.unwrap_or([0.0; 2]);
         self.enabled.store(estimate.is_some(), Ordering::Relaxed);
         self.recalibrating.store(recalibrating, Ordering::Relaxed);
         self.x_bits.store(x.to_bits(), Ordering::Relaxed);
         self.y_bits.store(y.to_bits(), Ordering::Relaxed);
         self.observations.store(observations, Ordering::Relaxed);
+        self.slips.store(slips, Ordering::Relaxed);
     }
 
     pub fn read(&self) -> DriftReply {
@@ -46,6 +56,7 @@ impl DriftHealth {
             y_deg: y,
             magnitude_deg: x.hypot(y),
             observations: self.observations.load(Ordering::Relaxed),
+            slips: self.slips.load(Ordering::Relaxed),
         }
     }
 }

@@ -178,8 +178,12 @@ impl VisionSide {
                 let gp = if s.valid { s.gp } else { None };
                 let i = self.on_gaze(vision, users, s.t, gp, depth_of(&s));
                 let r = vision.pipeline.robust();
-                vh.drift
-                    .set(r.last_drift_deg(), r.recalibrating(), r.observations());
+                vh.drift.set(
+                    r.last_drift_deg(),
+                    r.recalibrating(),
+                    r.observations(),
+                    r.slips(),
+                );
                 let g = vision.pipeline.gate3d();
                 vh.gate3d.set(g.enabled(), g.counts());
                 // Read before the push: once pushed, the RT thread may act on the intent
