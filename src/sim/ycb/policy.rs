@@ -164,8 +164,9 @@ pub enum Event {
     Recalibrate {
         t: f64,
     },
-    /// The robot did what the user did not ask: the hand moved while they only watched
-    /// it, or the gripper moved on a press of another button.
+    /// The robot did what the user did not ask: the hand moved by itself or another way
+    /// than the arrow looked at, the gripper moved on another button's press, or a cue
+    /// came (a click, the pause) that no look of the user's asked for.
     Unwanted {
         t: f64,
         what: &'static str,
