@@ -555,6 +555,15 @@ fn watch_session(
         }
         if monotonic_now() > deadline {
             timed_out = true;
+            if o.progress {
+                // Why nothing moved, for whoever reads a failed run: the controller's
+                // own account (mode, e-stop, links, gaze) at the moment it ended.
+                say!(
+                    o,
+                    "  timed out; controller status: {}",
+                    ask_control(control_socket, "status")
+                );
+            }
             break;
         }
         anyhow::ensure!(
