@@ -106,6 +106,28 @@ fn rigid_groups_recover_the_plate_and_the_table_card() {
     assert!((m2.translation.vector - nalgebra::Vector3::new(0.12, -0.12, 0.0)).norm() < 1e-12);
 }
 
+/// Found by the fuzzer: an empty Button ID named only by the `dgui` column's `id=` was an
+/// event with an empty name, which the writer wrote as `event=` and the reader refused.
+#[test]
+fn a_button_named_only_in_the_dgui_column_roundtrips_through_the_writer() {
+    let text = "Button ID,x0,y0,x1,y1,Parent ID,xp,yp,zp,q1,q2,q3,q4,Idx,Joy,Label,dgui\n\
+,28,28,-28,-28,3,-60,-120,0,1,0,0,0,0,S1Y_+1,,id=up;dwell=continuous;size_mm=36;label=ARM\n";
+    let a = csv_layout::parse("named.csv", text, MarkerSpec::default()).unwrap();
+    let b = csv_layout::parse("again.csv", &csv_layout::write(&a), MarkerSpec::default())
+        .unwrap_or_else(|e| panic!("the writer's own output is refused:\n{e}"));
+    assert_eq!(a, b);
+    assert_eq!(b.buttons[0].event.as_deref(), Some("up"));
+    // An empty name in the dgui column is refused by name, not as an unknown key.
+    let e = csv_errors(
+        "Button ID,x0,y0,x1,y1,Parent ID,xp,yp,zp,q1,q2,q3,q4,Idx,Joy,Label,dgui\n\
+n1,28,28,-28,-28,3,-60,-120,0,1,0,0,0,0,,,event=\n",
+    );
+    assert!(
+        e.contains("bad.csv:2:") && e.contains("event: empty"),
+        "{e}"
+    );
+}
+
 fn csv_errors(text: &str) -> String {
     csv_layout::parse("bad.csv", text, MarkerSpec::default())
         .unwrap_err()

@@ -288,6 +288,9 @@ pub fn parse_with_warnings(
                         match (ex.label.as_deref(), idx) {
                             (Some(l), _) if is_note_name(l) => l.to_string(),
                             (None, Some(n)) if is_note_name(n) => n.to_string(),
+                            // An empty Button ID named by the `dgui` column's id: an
+                            // event named "" could not be written back.
+                            _ if id.is_empty() => key.clone(),
                             _ => id.clone(),
                         }
                     })
@@ -438,10 +441,13 @@ fn dgui_extras(file: &str, line: usize, c: &Cell, ex: &mut Extras, errs: &mut Co
             }
         };
         match k.trim() {
-            "id" if !v.is_empty() => ex.id = Some(v),
+            k @ ("id" | "event" | "macro") if v.is_empty() => {
+                bad(format!("{k}: empty (a name is needed)"))
+            }
+            "id" => ex.id = Some(v),
             "label" => ex.label = Some(v),
-            "event" if !v.is_empty() => ex.event = Some(v),
-            "macro" if !v.is_empty() => {
+            "event" => ex.event = Some(v),
+            "macro" => {
                 ex.macro_name = Some(v);
                 ex.action = Some(Action::Macro(0));
             }
