@@ -87,16 +87,9 @@ impl DriftEstimator {
     /// recalibration; `recal_bound_deg`: the bound of a recalibration's result, and of the
     /// estimate altogether (never below `bound_deg`).
     pub fn new(bound_deg: f64, recal_bound_deg: f64, age_s: f64) -> Self {
-        let bound = if bound_deg.is_nan() {
-            0.0
-        } else {
-            bound_deg.max(0.0)
-        };
-        let recal_bound = if recal_bound_deg.is_nan() {
-            bound
-        } else {
-            recal_bound_deg.max(bound)
-        };
+        // `f64::max` takes the other side of a NaN.
+        let bound = bound_deg.max(0.0);
+        let recal_bound = recal_bound_deg.max(bound);
         DriftEstimator {
             est: [0.0; 2],
             anchor: [0.0; 2],

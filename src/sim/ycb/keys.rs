@@ -24,7 +24,29 @@ pub struct Keys {
     pub reset: Option<usize>,
 }
 
+/// A button's bit in an activation mask (none for indices past 31).
+pub fn bit(button: usize) -> u32 {
+    if button < 32 {
+        1 << button
+    } else {
+        0
+    }
+}
+
 impl Keys {
+    /// The motion arrows (bit per button index).
+    pub fn arrow_mask(&self) -> u32 {
+        self.arrows.iter().fold(0, |m, a| m | bit(a.button))
+    }
+
+    /// The table card's buttons (bit per button index).
+    pub fn card_mask(&self) -> u32 {
+        [self.open, self.close, self.arm, self.pause]
+            .into_iter()
+            .chain(self.reset)
+            .fold(0, |m, b| m | bit(b))
+    }
+
     pub fn from_interface(iface: &Interface) -> anyhow::Result<Keys> {
         let mut arrows = vec![];
         let (mut close, mut open, mut arm, mut pause, mut reset) = (None, None, None, None, None);

@@ -9,7 +9,7 @@
 use nalgebra::Vector3;
 
 use super::eye::Target;
-use super::keys::{Arrow, Keys};
+use super::keys::{bit, Arrow, Keys};
 use super::motion_model::MotionModel;
 use super::table::{GRASP_Z, RELEASE_CLEARANCE, TRAVEL_Z};
 use crate::sim::panda::world::BLOCK_SIZE;
@@ -206,6 +206,9 @@ impl Default for Tuning {
 
 pub struct Policy {
     keys: Keys,
+    /// The card's buttons and the arrows, as activation masks (for the cues heard).
+    card_mask: u32,
+    arrow_mask: u32,
     model: MotionModel,
     /// Base-frame directions of the user's left, forward, up.
     dirs: [Vector3<f64>; 3],
@@ -255,6 +258,8 @@ impl Policy {
         tune: Tuning,
     ) -> Policy {
         Policy {
+            card_mask: keys.card_mask(),
+            arrow_mask: keys.arrow_mask(),
             keys,
             model,
             dirs: dirs.map(Vector3::from),
@@ -494,8 +499,8 @@ impl Policy {
                 hold,
                 started,
             } => {
-                let clicked = o.clicks.map(|c| button < 32 && c & (1 << button) != 0);
-                let others = o.clicks.unwrap_or(0) & self.card_mask() & !(1u32 << button.min(31));
+                let clicked = o.clicks.map(|c| c & bit(button) != 0);
+                let others = o.clicks.unwrap_or(0) & self.card_mask & !bit(button);
                 if others != 0 {
                     // Another card button clicked during the press: the look lands on it.
                     if let Some(l) = self.unwanted(o, "another button clicked on a press") {
@@ -679,34 +684,12 @@ impl Policy {
         }
     }
 
-    /// The card's buttons (bit per button index).
-    fn card_mask(&self) -> u32 {
-        let k = &self.keys;
-        [
-            Some(k.open),
-            Some(k.close),
-            Some(k.arm),
-            Some(k.pause),
-            k.reset,
-        ]
-        .into_iter()
-        .flatten()
-        .filter(|&b| b < 32)
-        .fold(0, |m, b| m | 1 << b)
-    }
-
     /// Watching the hand, not an arrow, for a while, and it still moves — or, hearing
     /// the cues, a motion's start click comes.
     fn moves_by_itself(&self, o: &Obs, watching_since: f64) -> bool {
         let watching = o.on == Target::Plate;
         let for_s = o.t - watching_since.max(o.since);
-        let arrows = self
-            .keys
-            .arrows
-            .iter()
-            .filter(|a| a.button < 32)
-            .fold(0u32, |m, a| m | 1 << a.button);
-        let clicked = o.clicks.is_some_and(|c| c & arrows != 0);
+        let clicked = o.clicks.is_some_and(|c| c & self.arrow_mask != 0);
         watching
             && ((for_s >= UNWANTED_AFTER_S && o.vel.norm() > UNWANTED_MPS)
                 || (for_s >= CLICK_AFTER_S && clicked))

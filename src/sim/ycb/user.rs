@@ -222,6 +222,7 @@ impl SyntheticUser {
             }
         }
         self.last = Some((t, p));
+        let heard = self.shared.heard.load(Ordering::Relaxed);
         Obs {
             t,
             tcp: p,
@@ -240,14 +241,8 @@ impl SyntheticUser {
                 w.external_wrench[1],
                 w.external_wrench[2],
             ),
-            paused: match self.shared.heard.load(Ordering::Relaxed) {
-                HEARD_NOTHING => None,
-                h => Some(h == HEARD_PAUSED),
-            },
-            clicks: match self.shared.heard.load(Ordering::Relaxed) {
-                HEARD_NOTHING => None,
-                _ => Some(self.shared.clicks.swap(0, Ordering::Relaxed)),
-            },
+            paused: (heard != HEARD_NOTHING).then_some(heard == HEARD_PAUSED),
+            clicks: (heard != HEARD_NOTHING).then(|| self.shared.clicks.swap(0, Ordering::Relaxed)),
         }
     }
 }
